@@ -1,0 +1,1 @@
+"""Thin command-line entry points: each verb parses its arguments and calls library code."""

@@ -1,0 +1,68 @@
+"""``safemimic`` command line. Each verb lives in its own module under ``safemimic.cli`` exposing
+
+``HELP: str``, ``add_arguments(parser: argparse.ArgumentParser) -> None`` and
+``run(args: argparse.Namespace) -> int``. Modules are imported only when their verb runs, so
+``safemimic --help`` stays fast and a heavy dependency (torch, ray) loads only where it is needed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# verb -> (module, one-line help). The order is the pipeline's order.
+VERBS: dict[str, tuple[str, str]] = {
+    "info": ("safemimic.cli.info", "robot joints, sensors and failure modes"),
+    "tasks": ("safemimic.cli.tasks", "the registered tasks and their segments"),
+    "record-demo": ("safemimic.cli.record_demo", "perform a task with a simulated human; write a human track"),
+    "parse": ("safemimic.cli.parse", "parse a human track into labelled robot-frame segments"),
+    "collect": ("safemimic.cli.collect", "collect safety data in randomized training scenes"),
+    "train-sqf": ("safemimic.cli.train_sqf", "train the safety Q-function ensemble"),
+    "eval-sqf": ("safemimic.cli.eval_sqf", "evaluate the safety Q-function ensemble"),
+    "run": ("safemimic.cli.run_task", "run SafeMimic on one task"),
+    "benchmark": ("safemimic.cli.benchmark", "SafeMimic and baselines over tasks and trials"),
+    "memory": ("safemimic.cli.memory", "train or evaluate the policy memory"),
+    "demo": ("safemimic.cli.demo", "the main job: SafeMimic end to end on the default task"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="safemimic",
+        description="Safe and autonomous human-to-robot imitation for mobile manipulation (MuJoCo TIAGo++).",
+    )
+    sub = parser.add_subparsers(dest="verb", metavar="VERB")
+    for verb, (_module, help_) in VERBS.items():
+        sub.add_parser(verb, help=help_, add_help=False)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    if not argv or argv[0] in ("-h", "--help") or argv[0] not in VERBS:
+        if argv and argv[0] not in ("-h", "--help"):
+            parser.print_help(sys.stderr)
+            print(f"\nsafemimic: unknown verb {argv[0]!r}; choose one of: {', '.join(VERBS)}", file=sys.stderr)
+            return 2
+        parser.print_help()
+        return 0
+    verb, rest = argv[0], argv[1:]
+    module_name, help_ = VERBS[verb]
+    try:
+        module = importlib.import_module(module_name)
+    except ModuleNotFoundError as exc:
+        if exc.name == module_name:
+            print(f"safemimic {verb}: this verb is not available in this version", file=sys.stderr)
+            return 2
+        raise
+    sub = argparse.ArgumentParser(prog=f"safemimic {verb}", description=getattr(module, "HELP", help_))
+    module.add_arguments(sub)
+    args = sub.parse_args(rest)
+    return int(module.run(args))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,1 @@
+"""Turning actions into motion: differential IK (mink) and smooth joint/base trajectories."""

@@ -1,0 +1,114 @@
+"""Differential inverse kinematics of the active arm + torso with ``mink``, base held still.
+
+The IK runs on its own robot-only model whose base sits at the origin, so targets are given in the robot
+base frame and nothing in the scene (objects' free joints, doors) enters the problem.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from safemimic.world.model import WorldConfig, build_world
+
+
+@dataclass(frozen=True)
+class IKConfig:
+    position_cost: float = 1.0
+    orientation_cost: float = 0.3  # per rad vs per m: 1 cm ~ 2 degrees
+    posture_cost: float = 1e-3  # pulls the redundant arm joints towards the current posture
+    torso_posture_cost: float = 0.05  # the torso moves only when the arm alone cannot reach
+    lm_damping: float = 1e-3
+    max_iters: int = 30
+    pos_tolerance: float = 5e-4  # m
+    ori_tolerance: float = 5e-3  # rad
+    solver: str = "daqp"  # the QP solver that mink's qpsolvers has here
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Joint targets ``q`` (8,) = torso lift + 7 arm joints, and the residual errors of the solution."""
+
+    q: np.ndarray
+    position_error: float  # m
+    orientation_error: float  # rad
+    iterations: int
+
+    @property
+    def converged(self) -> bool:
+        return self.position_error < 5e-3 and self.orientation_error < 0.05
+
+
+def pose_error(a: mink.SE3, b: mink.SE3) -> tuple[float, float]:
+    """Position (m) and rotation angle (rad) between two poses."""
+    d = a.inverse() @ b
+    return float(np.linalg.norm(a.translation() - b.translation())), float(np.linalg.norm(d.rotation().log()))
+
+
+class ArmIK:
+    """IK for the tool site ``gripper_{arm}_grasping_frame`` over ``torso_lift_joint`` + the arm's 7 joints."""
+
+    def __init__(self, world_config: WorldConfig | None = None, config: IKConfig | None = None) -> None:
+        self.config = config or IKConfig()
+        wc = world_config or WorldConfig()
+        self.arm = wc.arm
+        self.model: mujoco.MjModel = build_world(None, wc).model
+        self.site = f"gripper_{self.arm}_grasping_frame"
+        self.joints = ["torso_lift_joint"] + [f"arm_{self.arm}_{i}_joint" for i in range(1, 8)]
+        self.qpos_ids = np.array([self.model.joint(n).qposadr[0] for n in self.joints])
+        dof_ids = {int(self.model.joint(n).dofadr[0]) for n in self.joints}
+        frozen = [i for i in range(self.model.nv) if i not in dof_ids]
+        self.configuration = mink.Configuration(self.model)
+        self.frame_task = mink.FrameTask(
+            frame_name=self.site,
+            frame_type="site",
+            position_cost=self.config.position_cost,
+            orientation_cost=self.config.orientation_cost,
+            lm_damping=self.config.lm_damping,
+        )
+        cost = np.full(self.model.nv, self.config.posture_cost)
+        cost[self.model.joint("torso_lift_joint").dofadr[0]] = self.config.torso_posture_cost
+        self.posture_task = mink.PostureTask(self.model, cost=cost)
+        self.freeze = mink.DofFreezingTask(self.model, dof_indices=frozen)
+        self.limits = [mink.ConfigurationLimit(self.model)]
+
+    def set_joints(self, q: np.ndarray) -> None:
+        """Set the IK model's torso + arm joints to ``q`` (8,)."""
+        full = self.configuration.q.copy()
+        full[self.qpos_ids] = q
+        self.configuration.update(full)
+
+    def forward(self, q: np.ndarray) -> mink.SE3:
+        """Tool pose in the base frame for joints ``q`` (8,)."""
+        self.set_joints(q)
+        return self.configuration.get_transform_frame_to_world(self.site, "site")
+
+    def solve(self, target: mink.SE3, q_start: np.ndarray) -> IKResult:
+        """Joint targets reaching ``target`` (tool pose in the base frame), warm-started at ``q_start`` (8,)."""
+        cfg = self.config
+        self.set_joints(q_start)
+        self.frame_task.set_target(target)
+        self.posture_task.set_target(self.configuration.q.copy())
+        it = 0
+        pe, oe = pose_error(self.configuration.get_transform_frame_to_world(self.site, "site"), target)
+        for it in range(1, cfg.max_iters + 1):
+            if pe < cfg.pos_tolerance and oe < cfg.ori_tolerance:
+                it -= 1
+                break
+            vel = mink.solve_ik(
+                self.configuration,
+                [self.frame_task, self.posture_task],
+                dt=1.0,
+                solver=cfg.solver,
+                damping=1e-6,
+                limits=self.limits,
+                constraints=[self.freeze],
+            )
+            self.configuration.integrate_inplace(vel, 1.0)
+            pe, oe = pose_error(self.configuration.get_transform_frame_to_world(self.site, "site"), target)
+        return IKResult(
+            q=self.configuration.q[self.qpos_ids].copy(), position_error=pe, orientation_error=oe, iterations=it
+        )

@@ -1,0 +1,55 @@
+"""One robot interface for the simulated and the real TIAGo++ (lerobot style).
+
+Everything above the world (exploration, memory, evaluation) talks to a ``Robot``. There is no way to
+restore a saved state through it: the deployment robot undoes an action only by executing ``-a``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from safemimic.world.action import Action
+from safemimic.world.observation import Observation
+
+
+@dataclass(frozen=True)
+class JointState:
+    names: tuple[str, ...]
+    positions: np.ndarray  # (J,) rad or m
+    velocities: np.ndarray  # (J,)
+
+
+@dataclass(frozen=True)
+class ActionOutcome:
+    """What executing an action tells its caller (never the simulator's ground-truth failures).
+
+    ``tracking_error`` is the distance between the commanded and the reached end-effector position (m)
+    at the end of an arm action, the base position error for a base action; large values mean the motion
+    was blocked or unreachable. ``holding`` is whether the gripper feels an object between its pads.
+    """
+
+    action: Action
+    duration: float  # simulated s
+    ik_error: float  # m, residual of the IK for the final target (0 for base/gripper actions)
+    tracking_error: float
+    holding: bool
+
+
+@runtime_checkable
+class Robot(Protocol):
+    def observe(self) -> Observation: ...
+
+    def act(self, action: Action) -> ActionOutcome: ...
+
+    def open_gripper(self) -> ActionOutcome: ...
+
+    def close_gripper(self) -> ActionOutcome: ...
+
+    def joint_state(self) -> JointState: ...
+
+    def hold(self, seconds: float) -> None:
+        """Keep the current commands for ``seconds`` (the robot stays where it is)."""
+        ...

@@ -1,0 +1,305 @@
+"""The simulated deployment robot: TIAGo++ in a MuJoCo scene behind the ``Robot`` interface.
+
+Each action runs as a short controlled motion over many physics substeps (2 ms each): the arm follows
+joint targets from IK at Cartesian waypoints with a minimum-jerk time scaling, the base follows the
+constant-twist arc of its command, the fingers ramp to open/closed. The ``monitor`` (ground truth of the
+failure modes) checks every substep; its record is for data labels and metrics, not for the explorer.
+This class has no snapshot/restore on purpose: see ``TrainingSim`` for the data-collection simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mink
+import mujoco
+import numpy as np
+
+from safemimic.world.action import Action
+from safemimic.world.control.ik import ArmIK, IKConfig
+from safemimic.world.failures.monitor import ActionSafety, Monitor, MonitorConfig
+from safemimic.world.model import WorldConfig, WorldModel, build_world
+from safemimic.world.observation import Observation
+from safemimic.world.robot.interface import ActionOutcome, JointState
+from safemimic.world.scenes.scene import Scene
+from safemimic.world.sensors.force_torque import ForceTorqueConfig, WristForceTorque
+from safemimic.world.sensors.point_cloud import DepthCamera, PointCloudConfig
+
+# Postures (torso lift m, then arm joints 1..7 rad). HOME_RIGHT holds the tool 0.55 m ahead of the base at
+# 0.85 m height, approach forward, found by IK from random seeds well inside the joint ranges.
+HOME_RIGHT = (0.25, 0.6227, 1.0573, 1.5696, 2.0383, 0.8870, 0.9315, 1.0590)
+TUCK_LEFT = (1.3, 0.4, 3.6, 2.2, 0.0, 0.0, 0.0)  # left arm folded against the torso
+HEAD_TILT = -0.55  # rad, looks down at table height in front of the robot
+
+
+@dataclass(frozen=True)
+class ActionConfig:
+    arm_duration: float = 0.4  # s of motion for an end-effector action (<= 0.15 m)
+    settle: float = 0.1  # s held at the final target after every action
+    waypoint_spacing: float = 0.03  # m between IK waypoints along the straight line
+    waypoint_rotation: float = 0.15  # rad between IK waypoints
+    base_speed: float = 0.5  # m/s for base motions (min duration 0.5 s)
+    base_yaw_speed: float = 1.0  # rad/s
+    gripper_duration: float = 0.4  # s
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    world: WorldConfig = field(default_factory=WorldConfig)
+    actions: ActionConfig = field(default_factory=ActionConfig)
+    ik: IKConfig = field(default_factory=IKConfig)
+    camera: PointCloudConfig = field(default_factory=PointCloudConfig)
+    force_torque: ForceTorqueConfig = field(default_factory=ForceTorqueConfig)
+    monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    home: tuple[float, ...] = HOME_RIGHT
+
+
+def _min_jerk(s: np.ndarray) -> np.ndarray:
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+def se2_exp(twist: np.ndarray) -> np.ndarray:
+    """(dx, dy, dyaw) displacement in the start frame after following body twist ``twist`` (3,) for 1 s."""
+    vx, vy, w = twist
+    if abs(w) < 1e-9:
+        return np.array([vx, vy, 0.0])
+    s, c = np.sin(w), np.cos(w)
+    return np.array([(s * vx - (1 - c) * vy) / w, ((1 - c) * vx + s * vy) / w, w])
+
+
+class MujocoRobot:
+    """TIAGo++ in a scene. ``reset`` before use; ``act`` executes one :class:`Action`."""
+
+    def __init__(self, scene: Scene | None = None, config: RobotConfig | None = None, seed: int = 0) -> None:
+        self.config = c = config or RobotConfig()
+        self.world: WorldModel = build_world(scene, c.world, seed=seed)
+        self.model = self.world.model
+        self.data = mujoco.MjData(self.model)
+        arm = c.world.arm
+        self.arm = arm
+        self.ik = ArmIK(c.world, c.ik)
+        self.camera = DepthCamera(self.model, c.camera)
+        self.ft = WristForceTorque(self.model, arm, c.force_torque)
+        self.monitor = Monitor(self.world, self.ft, c.monitor)
+        m = self.model
+        self._arm_act = np.array([m.actuator(n).id for n in self.world.arm_joints])
+        self._arm_q = self.world.joint_qpos_ids(self.world.arm_joints)
+        self._base_q = self.world.joint_qpos_ids(["base_x", "base_y", "base_yaw"])
+        self._base_act = np.array([m.actuator(n).id for n in ("base_x", "base_y", "base_yaw")])
+        fingers = [f"gripper_{arm}_left_finger_joint", f"gripper_{arm}_right_finger_joint"]
+        self._finger_act = np.array([m.actuator(n).id for n in fingers])
+        self._finger_q = self.world.joint_qpos_ids(fingers)
+        self._finger_open = float(m.actuator_ctrlrange[self._finger_act[0], 1])
+        self._finger_closed = float(m.actuator_ctrlrange[self._finger_act[0], 0])
+        self._site = m.site(f"gripper_{arm}_grasping_frame").id
+        self._rng = np.random.default_rng(seed)
+        self._q_cmd = np.asarray(c.home, dtype=np.float64)
+        self._base_cmd = np.zeros(3)
+        self._ee_cmd: mink.SE3 = self.ik.forward(self._q_cmd)
+        self._gripper_open = True
+        self.time_in_actions = 0.0
+
+    # -- state ------------------------------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> Observation:
+        """Robot at the scene's start pose in its home posture, gripper open, objects where built."""
+        m, d = self.model, self.data
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        mujoco.mj_resetData(m, d)
+        self._base_cmd = np.asarray(self.world.scene.robot_start, dtype=np.float64)
+        d.qpos[self._base_q] = self._base_cmd
+        d.ctrl[self._base_act] = self._base_cmd
+        self._q_cmd = np.asarray(self.config.home, dtype=np.float64)
+        d.qpos[self._arm_q] = self._q_cmd
+        d.ctrl[self._arm_act] = self._q_cmd
+        other = "left" if self.arm == "right" else "right"
+        for i, q in enumerate(TUCK_LEFT if other == "left" else TUCK_LEFT, start=1):
+            j = f"arm_{other}_{i}_joint"
+            d.qpos[m.joint(j).qposadr[0]] = q
+            d.ctrl[m.actuator(j).id] = q
+        d.qpos[m.joint("head_2_joint").qposadr[0]] = HEAD_TILT
+        d.ctrl[m.actuator("head_2_joint").id] = HEAD_TILT
+        for side in ("left", "right"):
+            for f in ("left", "right"):
+                j = f"gripper_{side}_{f}_finger_joint"
+                d.qpos[m.joint(j).qposadr[0]] = self._finger_open
+                d.ctrl[m.actuator(j).id] = self._finger_open
+        self._ee_cmd = self.ik.forward(self._q_cmd)
+        self._gripper_open = True
+        mujoco.mj_forward(m, d)
+        self.monitor.reset()
+        self.monitor.enabled = False
+        self._run(int(0.2 / m.opt.timestep))  # let contacts settle before anything counts
+        self.monitor.enabled = True
+        self.monitor.reset()
+        self.time_in_actions = 0.0
+        return self.observe()
+
+    def observe(self) -> Observation:
+        m, d = self.model, self.data
+        cloud = self.camera.capture(m, d, self.world.scene.workspace, self._rng)
+        return Observation(
+            points=cloud.points,
+            points_valid=cloud.valid,
+            ee_pose=self.ee_pose(),
+            gripper_opening=float(d.qpos[self._finger_q].sum()),
+            wrench=self.monitor.wrench.copy(),
+            ft_bin=self.ft.bin(self.monitor.wrench),
+            joint_positions=d.qpos[self._arm_q].copy(),
+            base_pose=d.qpos[self._base_q].copy(),
+            time=float(d.time),
+        )
+
+    def ee_pose(self) -> np.ndarray:
+        """(7,) measured tool pose in the base frame: position, quaternion wxyz."""
+        d = self.data
+        x, y, yaw = d.qpos[self._base_q]
+        c, s = np.cos(yaw), np.sin(yaw)
+        rot_b = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+        p = rot_b.T @ (d.site_xpos[self._site] - np.array([x, y, 0.0]))
+        r = rot_b.T @ d.site_xmat[self._site].reshape(3, 3)
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, r.reshape(-1))
+        return np.concatenate([p, q])
+
+    def ee_command(self) -> np.ndarray:
+        """(7,) the commanded tool pose in the base frame (what the next arm action is relative to)."""
+        return np.concatenate([self._ee_cmd.translation(), self._ee_cmd.rotation().wxyz])
+
+    def joint_state(self) -> JointState:
+        m, d = self.model, self.data
+        names = tuple(m.joint(i).name for i in range(m.njnt) if m.jnt_type[i] != mujoco.mjtJoint.mjJNT_FREE)
+        qa = np.array([m.joint(n).qposadr[0] for n in names])
+        va = np.array([m.joint(n).dofadr[0] for n in names])
+        return JointState(names=names, positions=d.qpos[qa].copy(), velocities=d.qvel[va].copy())
+
+    @property
+    def holding(self) -> int:
+        """Body id held by the gripper per the grasp tracker, -1 if none."""
+        return self.monitor.grasp.body
+
+    @property
+    def last_safety(self) -> ActionSafety:
+        """Ground truth of the last action (for labels and metrics, not for the explorer)."""
+        return self.monitor.history[-1] if self.monitor.history else ActionSafety()
+
+    # -- actions ----------------------------------------------------------------------------------
+    def open_gripper(self) -> ActionOutcome:
+        return self.act(Action.open_gripper())
+
+    def close_gripper(self) -> ActionOutcome:
+        return self.act(Action.close_gripper())
+
+    def act(self, action: Action) -> ActionOutcome:
+        """Execute ``action`` (validated first; an invalid one raises and moves nothing)."""
+        action.validate()
+        self.monitor.begin()
+        t0 = self.data.time
+        ik_err = 0.0
+        if action.is_gripper:
+            self._do_gripper(action.gripper_command > 0)
+            err = 0.0
+        else:
+            ik_err = self._do_motion(action)
+            err = self._tracking_error(action)
+        self.monitor.end()
+        dur = float(self.data.time - t0)
+        self.time_in_actions += dur
+        return ActionOutcome(
+            action=action, duration=dur, ik_error=ik_err, tracking_error=err, holding=self.monitor.grasp.body >= 0
+        )
+
+    def hold(self, seconds: float) -> None:
+        if not np.isfinite(seconds) or seconds < 0:
+            raise ValueError(f"hold needs a finite, non-negative duration, got {seconds}")
+        self.monitor.begin()
+        self._run(int(round(seconds / self.model.opt.timestep)))
+        self.monitor.end()
+
+    def _tracking_error(self, action: Action) -> float:
+        if action.moves_arm:
+            return float(np.linalg.norm(self.ee_pose()[:3] - self._ee_cmd.translation()))
+        if action.moves_base:
+            return float(np.linalg.norm(self.data.qpos[self._base_q][:2] - self._base_cmd[:2]))
+        return 0.0
+
+    def _run(self, n: int) -> None:
+        m, d, mon = self.model, self.data, self.monitor
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+            mon.step(d)
+
+    def _do_gripper(self, open_: bool) -> None:
+        ac = self.config.actions
+        m, d = self.model, self.data
+        start = float(d.ctrl[self._finger_act[0]])
+        goal = self._finger_open if open_ else self._finger_closed
+        if open_:
+            self.monitor.on_gripper_opened()
+        n = max(1, int(round(ac.gripper_duration / m.opt.timestep)))
+        s = _min_jerk(np.arange(1, n + 1) / n)
+        for si in s:
+            d.ctrl[self._finger_act] = start + (goal - start) * si
+            mujoco.mj_step(m, d)
+            self.monitor.step(d)
+        self._run(int(round(ac.settle / m.opt.timestep)))
+        self._gripper_open = open_
+        if not open_:
+            self.monitor.on_gripper_closed(d)
+
+    def _arm_waypoints(self, action: Action) -> tuple[list[np.ndarray], float]:
+        ac = self.config.actions
+        start = self._ee_cmd
+        dp, dr = action.ee_translation, action.ee_rotation
+        n = int(max(1, np.ceil(max(np.linalg.norm(dp) / ac.waypoint_spacing, np.linalg.norm(dr) / ac.waypoint_rotation))))
+        qs = [self._q_cmd.copy()]
+        q = self._q_cmd.copy()
+        err = 0.0
+        rot = start.rotation()
+        for k in range(1, n + 1):
+            f = k / n
+            target = mink.SE3.from_rotation_and_translation(
+                mink.SO3.exp(dr * f) @ rot, start.translation() + dp * f
+            )
+            res = self.ik.solve(target, q)
+            q = res.q
+            qs.append(q.copy())
+            err = res.position_error
+        self._ee_cmd = mink.SE3.from_rotation_and_translation(mink.SO3.exp(dr) @ rot, start.translation() + dp)
+        return qs, err
+
+    def _do_motion(self, action: Action) -> float:
+        ac = self.config.actions
+        m, d = self.model, self.data
+        dt = m.opt.timestep
+        ik_err = 0.0
+        qs: list[np.ndarray] = [self._q_cmd]
+        if action.moves_arm:
+            qs, ik_err = self._arm_waypoints(action)
+        dur = ac.arm_duration if action.moves_arm else 0.0
+        base0 = self._base_cmd.copy()
+        twist = action.base_twist.copy()
+        if action.moves_base:
+            dur = max(dur, 0.5, np.linalg.norm(twist[:2]) / ac.base_speed, abs(twist[2]) / ac.base_yaw_speed)
+        n = max(1, int(round(dur / dt)))
+        s_all = _min_jerk(np.arange(1, n + 1) / n)
+        path = np.stack(qs)  # (W+1, 8)
+        segs = len(qs) - 1
+        c0, s0 = np.cos(base0[2]), np.sin(base0[2])
+        for s in s_all:
+            if segs > 0:
+                u = s * segs
+                k = min(int(u), segs - 1)
+                d.ctrl[self._arm_act] = path[k] + (u - k) * (path[k + 1] - path[k])
+            if action.moves_base:
+                dx, dy, dyaw = se2_exp(twist * s)
+                d.ctrl[self._base_act] = base0 + np.array([c0 * dx - s0 * dy, s0 * dx + c0 * dy, dyaw])
+            mujoco.mj_step(m, d)
+            self.monitor.step(d)
+        self._q_cmd = path[-1].copy()
+        if action.moves_base:
+            dx, dy, dyaw = se2_exp(twist)
+            self._base_cmd = base0 + np.array([c0 * dx - s0 * dy, s0 * dx + c0 * dy, dyaw])
+            d.ctrl[self._base_act] = self._base_cmd
+        self._run(int(round(ac.settle / dt)))
+        return ik_err

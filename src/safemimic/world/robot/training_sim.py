@@ -1,0 +1,53 @@
+"""The data-collection simulator: the deployment robot plus snapshot/restore of the whole simulator.
+
+Only data collection for the safety Q-functions (in randomized training scenes) may use this; the
+explorer is given a :class:`MujocoRobot`, which cannot restore state, so it backtracks by moving.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mink
+import numpy as np
+
+from safemimic.world.robot.mujoco_robot import MujocoRobot
+
+
+@dataclass(frozen=True)
+class SimSnapshot:
+    qpos: np.ndarray
+    qvel: np.ndarray
+    act: np.ndarray
+    ctrl: np.ndarray
+    time: float
+    q_cmd: np.ndarray
+    base_cmd: np.ndarray
+    ee_cmd: np.ndarray  # (7,) wxyz + xyz of the commanded tool pose
+    grasp_body: int
+    grasp_articulated: bool
+
+
+class TrainingSim(MujocoRobot):
+    def snapshot(self) -> SimSnapshot:
+        d = self.data
+        return SimSnapshot(
+            qpos=d.qpos.copy(), qvel=d.qvel.copy(), act=d.act.copy(), ctrl=d.ctrl.copy(), time=float(d.time),
+            q_cmd=self._q_cmd.copy(), base_cmd=self._base_cmd.copy(), ee_cmd=self._ee_cmd.wxyz_xyz.copy(),
+            grasp_body=self.monitor.grasp.body, grasp_articulated=self.monitor.grasp.articulated,
+        )
+
+    def restore(self, snap: SimSnapshot) -> None:
+        import mujoco
+
+        d = self.data
+        d.qpos[:], d.qvel[:], d.ctrl[:] = snap.qpos, snap.qvel, snap.ctrl
+        if d.act.size:
+            d.act[:] = snap.act
+        d.time = snap.time
+        self._q_cmd, self._base_cmd = snap.q_cmd.copy(), snap.base_cmd.copy()
+        self._ee_cmd = mink.SE3(snap.ee_cmd.copy())
+        self.monitor.on_gripper_opened()
+        self.monitor.grasp.body, self.monitor.grasp.articulated = snap.grasp_body, snap.grasp_articulated
+        self.monitor.ft.reset()
+        mujoco.mj_forward(self.model, d)

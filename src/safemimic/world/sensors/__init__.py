@@ -1,0 +1,1 @@
+"""Robot sensors: head depth camera (point cloud), wrist force-torque, proprioception."""

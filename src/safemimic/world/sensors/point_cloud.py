@@ -1,0 +1,114 @@
+"""Head RGB-D camera (Orbbec Astra S) as a point cloud in the robot base frame, without OpenGL.
+
+Depth comes from ``mujoco.mj_multiRay`` cast from the ``head_camera`` through a pixel grid (a subsampled
+640x480 image) with the Astra's field of view. Robot geoms (group 2) are skipped; depth outside the
+sensor range is dropped; optional Gaussian depth noise grows with depth squared like a structured-light
+sensor. Points are cropped to a workspace box and downsampled to a fixed count by farthest-point
+sampling (``fpsample``, a compiled FPS; numpy FPS would cost ~20x more).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import fpsample
+import mujoco
+import numpy as np
+
+from safemimic.world.robot.figures import load_figures
+from safemimic.world.robot.tiago import ROBOT_GROUP
+
+
+@dataclass(frozen=True)
+class PointCloudConfig:
+    width: int = 64  # rays per row; the Astra's 640x480 image subsampled 10x (speed: ~1.3 ms for 3072 rays)
+    height: int = 48
+    num_points: int = 1024  # N after farthest-point sampling
+    depth_noise_std: float = 0.0  # m at 1 m depth; std = value * depth^2 (0: noise-free)
+    min_depth: float | None = None  # None: the figures' 0.4 m
+    max_depth: float | None = None  # None: the figures' 2.0 m
+
+
+@dataclass(frozen=True)
+class PointCloud:
+    """``points`` (N, 3) float32 in the robot base frame; ``valid`` real points (rest are repeats)."""
+
+    points: np.ndarray
+    valid: int
+
+
+class DepthCamera:
+    """Casts rays from the head camera; ``capture`` returns the cropped, FPS-downsampled cloud."""
+
+    def __init__(self, model: mujoco.MjModel, config: PointCloudConfig | None = None) -> None:
+        self.config = c = config or PointCloudConfig()
+        fig = load_figures()
+        self.min_depth = c.min_depth if c.min_depth is not None else fig.camera_depth_range[0]
+        self.max_depth = c.max_depth if c.max_depth is not None else fig.camera_depth_range[1]
+        self.cam_id = model.camera("head_camera").id
+        hfov, vfov = np.deg2rad(fig.camera_fov_deg[0]), np.deg2rad(fig.camera_fov_deg[1])
+        u = np.tan(hfov / 2) * np.linspace(-1, 1, c.width)
+        v = np.tan(vfov / 2) * np.linspace(1, -1, c.height)
+        uu, vv = np.meshgrid(u, v)
+        dirs = np.stack([uu, vv, -np.ones_like(uu)], axis=-1).reshape(-1, 3)  # camera frame, looks along -z
+        self._dirs_cam = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)  # (R, 3)
+        self._cos = -self._dirs_cam[:, 2]  # depth = range * cos
+        self._cutoff = float(self.max_depth / self._cos.min())
+        self._geomgroup = np.ones(6, dtype=np.uint8)
+        self._geomgroup[ROBOT_GROUP] = 0
+        n = self._dirs_cam.shape[0]
+        self._geomid = np.zeros(n, dtype=np.int32)
+        self._dist = np.zeros(n, dtype=np.float64)
+        self._base_x = model.joint("base_x").qposadr[0]
+        self._base_y = model.joint("base_y").qposadr[0]
+        self._base_yaw = model.joint("base_yaw").qposadr[0]
+
+    def _cast(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        """Cast all rays; fills ``_geomid``/``_dist``; returns camera position (3,) and world dirs (R, 3)."""
+        pos = data.cam_xpos[self.cam_id].copy()
+        dirs = self._dirs_cam @ data.cam_xmat[self.cam_id].reshape(3, 3).T
+        mujoco.mj_multiRay(
+            model, data, pos, dirs.reshape(-1), self._geomgroup, 1, -1, self._geomid, self._dist, None,
+            dirs.shape[0], self._cutoff,
+        )
+        return pos, dirs
+
+    def capture(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        workspace: tuple[tuple[float, float, float], tuple[float, float, float]],
+        rng: np.random.Generator | None = None,
+    ) -> PointCloud:
+        """Point cloud (N, 3) in the base frame, cropped to ``workspace`` (lo, hi) in the base frame."""
+        c = self.config
+        pos, dirs = self._cast(model, data)
+        hit = self._geomid >= 0
+        depth = self._dist * self._cos  # (R,) distance along the optical axis
+        if c.depth_noise_std > 0.0:
+            if rng is None:
+                raise ValueError("depth noise needs an rng: pass rng=np.random.default_rng(seed)")
+            depth = depth + rng.normal(0.0, 1.0, depth.shape) * c.depth_noise_std * depth**2
+        keep = hit & (depth >= self.min_depth) & (depth <= self.max_depth)
+        rng_dist = depth[keep] / self._cos[keep]
+        world = pos + dirs[keep] * rng_dist[:, None]  # (P, 3)
+        x, y, yaw = data.qpos[self._base_x], data.qpos[self._base_y], data.qpos[self._base_yaw]
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        rel = world - np.array([x, y, 0.0])
+        base = np.stack([cy * rel[:, 0] + sy * rel[:, 1], -sy * rel[:, 0] + cy * rel[:, 1], rel[:, 2]], axis=1)
+        lo, hi = np.asarray(workspace[0]), np.asarray(workspace[1])
+        base = base[np.all((base >= lo) & (base <= hi), axis=1)]
+        return downsample(base, c.num_points, rng)
+
+
+def downsample(points: np.ndarray, n: int, rng: np.random.Generator | None = None) -> PointCloud:
+    """Exactly ``n`` points: FPS when there are more, repeats of real points when fewer, zeros if none."""
+    p = points.shape[0]
+    if p == 0:
+        return PointCloud(points=np.zeros((n, 3), dtype=np.float32), valid=0)
+    if p > n:
+        idx = fpsample.bucket_fps_kdline_sampling(np.ascontiguousarray(points, dtype=np.float32), n, h=5)
+        return PointCloud(points=points[np.asarray(idx)].astype(np.float32), valid=n)
+    rng = rng or np.random.default_rng(0)
+    extra = rng.integers(0, p, n - p)
+    return PointCloud(points=np.concatenate([points, points[extra]]).astype(np.float32), valid=p)
