@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from safemimic.world.action import Action
-from safemimic.world.control.ik import ArmIK, IKConfig
+from safemimic.world.control.ik import ArmIK, IKConfig, IKResult
 from safemimic.world.failures.monitor import ActionSafety, Monitor, MonitorConfig
 from safemimic.world.model import WorldConfig, WorldModel, build_world
 from safemimic.world.observation import Observation
@@ -208,6 +208,64 @@ class MujocoRobot:
         return ActionOutcome(
             action=action, duration=dur, ik_error=ik_err, tracking_error=err, holding=self.monitor.grasp.body >= 0
         )
+
+    def solve_ee(self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0) -> IKResult | None:
+        """Joint targets (torso + arm) that put the tool at ``pose`` (7,) = position, quaternion wxyz in
+        the base frame: warm start from the current command, then ``num_seeds`` random restarts; among
+        converged solutions, the one farthest from joint limits (ties: closest to the current posture).
+        ``None`` if no restart converges (the pose is out of reach)."""
+        pose = np.asarray(pose, dtype=np.float64)
+        if pose.shape != (7,) or not np.all(np.isfinite(pose)):
+            raise ValueError(f"pose must be 7 finite numbers (xyz + quaternion wxyz), got {pose!r}")
+        target = mink.SE3(np.concatenate([pose[3:] / np.linalg.norm(pose[3:]), pose[:3]]))
+        rng = np.random.default_rng(seed)
+        lo, hi = self.monitor.joint_ranges[:, 0], self.monitor.joint_ranges[:, 1]
+        starts = [self._q_cmd.copy()] + [rng.uniform(lo, hi) for _ in range(num_seeds)]
+        best: tuple[float, IKResult] | None = None
+        for q0 in starts:
+            res = self.ik.solve(target, q0)
+            if res.position_error > 2e-3 or res.orientation_error > 0.02:
+                continue
+            margin = float(np.min(np.minimum(res.q - lo, hi - res.q)[1:]))
+            score = min(margin, 0.3) - 0.01 * float(np.linalg.norm(res.q - self._q_cmd))
+            if best is None or score > best[0]:
+                best = (score, res)
+        return None if best is None else best[1]
+
+    def move_joints(self, q: np.ndarray, speed: float = 0.8) -> ActionOutcome:
+        """Joint-space motion of torso + arm to ``q`` (8,) at up to ``speed`` rad/s (min 0.5 s).
+
+        Used to reach a pre-grasp posture planned by :meth:`solve_ee`; its inverse is ``move_joints`` back
+        to the posture it started from (``joint_command`` before the call)."""
+        q = np.asarray(q, dtype=np.float64)
+        lo, hi = self.monitor.joint_ranges[:, 0], self.monitor.joint_ranges[:, 1]
+        if q.shape != (8,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be 8 finite joint positions (torso + 7 arm joints), got {q!r}")
+        if np.any(q < lo - 1e-6) or np.any(q > hi + 1e-6):
+            raise ValueError(f"q {np.round(q, 3).tolist()} is outside the joint ranges")
+        m, d = self.model, self.data
+        self.monitor.begin()
+        t0 = d.time
+        start = self._q_cmd.copy()
+        dur = max(0.5, float(np.max(np.abs(q - start))) / speed)
+        n = max(1, int(round(dur / m.opt.timestep)))
+        for s in _min_jerk(np.arange(1, n + 1) / n):
+            d.ctrl[self._arm_act] = start + (q - start) * s
+            mujoco.mj_step(m, d)
+            self.monitor.step(d)
+        self._q_cmd = q.copy()
+        self._ee_cmd = self.ik.forward(q)
+        self._run(int(round(self.config.actions.settle / m.opt.timestep)))
+        self.monitor.end()
+        dur_s = float(d.time - t0)
+        self.time_in_actions += dur_s
+        err = float(np.linalg.norm(self.ee_pose()[:3] - self._ee_cmd.translation()))
+        return ActionOutcome(action=Action(), duration=dur_s, ik_error=0.0, tracking_error=err, holding=self.holding >= 0)
+
+    @property
+    def joint_command(self) -> np.ndarray:
+        """(8,) commanded torso + arm joint positions."""
+        return self._q_cmd.copy()
 
     def hold(self, seconds: float) -> None:
         if not np.isfinite(seconds) or seconds < 0:
