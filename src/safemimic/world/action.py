@@ -50,7 +50,9 @@ class Action:
 
     # -- constructors -------------------------------------------------------------------------
     @classmethod
-    def ee(cls, translation: np.ndarray | list[float], rotation: np.ndarray | list[float] | None = None) -> Action:
+    def ee(
+        cls, translation: np.ndarray | list[float], rotation: np.ndarray | list[float] | None = None
+    ) -> Action:
         """End-effector delta: translation (3,) m and optional rotation vector (3,) rad, base frame."""
         v = np.zeros(ACTION_DIM)
         v[0:3] = translation
@@ -127,14 +129,17 @@ class Action:
         t = float(np.linalg.norm(v[0:3]))
         if t > MAX_EE_TRANSLATION + 1e-9:
             raise InvalidActionError(
-                f"end-effector translation {t:.3f} m exceeds {MAX_EE_TRANSLATION} m; split it into smaller actions"
+                f"end-effector translation {t:.3f} m exceeds {MAX_EE_TRANSLATION} m; "
+                "split it into smaller actions"
             )
         r = float(np.linalg.norm(v[3:6]))
         if r > MAX_EE_ROTATION + 1e-9:
             raise InvalidActionError(f"end-effector rotation {r:.3f} rad exceeds {MAX_EE_ROTATION} rad")
         bt = float(np.linalg.norm(v[6:8]))
         if bt > MAX_BASE_TRANSLATION + 1e-9:
-            raise InvalidActionError(f"base translation {bt:.3f} m exceeds {MAX_BASE_TRANSLATION} m per action")
+            raise InvalidActionError(
+                f"base translation {bt:.3f} m exceeds {MAX_BASE_TRANSLATION} m per action"
+            )
         if abs(v[8]) > MAX_BASE_ROTATION + 1e-9:
             raise InvalidActionError(f"base rotation {v[8]:.3f} rad exceeds {MAX_BASE_ROTATION:.3f} rad")
         return self

@@ -96,7 +96,9 @@ def index_geoms(model: mujoco.MjModel, info: SceneInfo, arm: str) -> GeomIndex:
     arm_mask = np.array([n.startswith("arm_") for n in names]) & robot
     gripper = np.array([n.startswith(("gripper_", "wrist_")) for n in names]) & robot
     pads = np.array([n.startswith(f"gripper_{arm}_") and n.endswith("_finger_pad") for n in names])
-    base = np.array([n in ("base_link_collision", "torso_column_collision", "torso_lift_link_collision") for n in names])
+    base = np.array(
+        [n in ("base_link_collision", "torso_column_collision", "torso_lift_link_collision") for n in names]
+    )
     head = np.array([n.startswith("head_") for n in names]) & robot
     floor = np.array([n == "floor" for n in names])
     touch_names = set(info.touchable_geoms)
@@ -107,6 +109,13 @@ def index_geoms(model: mujoco.MjModel, info: SceneInfo, arm: str) -> GeomIndex:
         raise ValueError(f"scene declares touchable geoms that do not exist: {sorted(missing)}")
     touchable = np.array([n in touch_names for n in names])
     return GeomIndex(
-        robot=robot, arm=arm_mask, gripper=gripper, pads=pads, base=base, head=head, floor=floor,
-        touchable=touchable, body_of=model.geom_bodyid.copy(),
+        robot=robot,
+        arm=arm_mask,
+        gripper=gripper,
+        pads=pads,
+        base=base,
+        head=head,
+        floor=floor,
+        touchable=touchable,
+        body_of=model.geom_bodyid.copy(),
     )

@@ -49,7 +49,7 @@ def pose_error(a: mink.SE3, b: mink.SE3) -> tuple[float, float]:
 
 
 class ArmIK:
-    """IK for the tool site ``gripper_{arm}_grasping_frame`` over ``torso_lift_joint`` + the arm's 7 joints."""
+    """IK of the tool site ``gripper_{arm}_grasping_frame`` over ``torso_lift_joint`` + 7 arm joints."""
 
     def __init__(self, world_config: WorldConfig | None = None, config: IKConfig | None = None) -> None:
         self.config = config or IKConfig()
@@ -87,7 +87,7 @@ class ArmIK:
         return self.configuration.get_transform_frame_to_world(self.site, "site")
 
     def solve(self, target: mink.SE3, q_start: np.ndarray) -> IKResult:
-        """Joint targets reaching ``target`` (tool pose in the base frame), warm-started at ``q_start`` (8,)."""
+        """Joint targets reaching ``target`` (tool pose, base frame), warm-started at ``q_start`` (8,)."""
         cfg = self.config
         self.set_joints(q_start)
         self.frame_task.set_target(target)
@@ -110,5 +110,8 @@ class ArmIK:
             self.configuration.integrate_inplace(vel, 1.0)
             pe, oe = pose_error(self.configuration.get_transform_frame_to_world(self.site, "site"), target)
         return IKResult(
-            q=self.configuration.q[self.qpos_ids].copy(), position_error=pe, orientation_error=oe, iterations=it
+            q=self.configuration.q[self.qpos_ids].copy(),
+            position_error=pe,
+            orientation_error=oe,
+            iterations=it,
         )

@@ -52,9 +52,11 @@ class StepContext:
                 r = self.geoms.robot
                 r1, r2 = r[g[:, 0]], r[g[:, 1]]
                 mixed = r1 ^ r2
-                self._robot_env = (np.where(r1, g[:, 0], g[:, 1])[mixed], np.where(r1, g[:, 1], g[:, 0])[mixed])
+                self._robot_env = (
+                    np.where(r1, g[:, 0], g[:, 1])[mixed],
+                    np.where(r1, g[:, 1], g[:, 0])[mixed],
+                )
         return self._robot_env
-
 
     def geom_name(self, i: int) -> str:
         return self.model.geom(int(i)).name or f"geom {int(i)}"

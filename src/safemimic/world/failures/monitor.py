@@ -55,7 +55,7 @@ class ActionSafety:
 
 
 class Monitor:
-    """Ground-truth failure detection. ``step`` after every ``mj_step``; ``begin``/``end`` bracket an action."""
+    """Ground-truth failure detection: ``step`` after every ``mj_step``; ``begin``/``end`` bracket actions."""
 
     def __init__(self, world: WorldModel, ft: WristForceTorque, config: MonitorConfig | None = None) -> None:
         self.config = c = config or MonitorConfig()

@@ -206,7 +206,11 @@ class MujocoRobot:
         dur = float(self.data.time - t0)
         self.time_in_actions += dur
         return ActionOutcome(
-            action=action, duration=dur, ik_error=ik_err, tracking_error=err, holding=self.monitor.grasp.body >= 0
+            action=action,
+            duration=dur,
+            ik_error=ik_err,
+            tracking_error=err,
+            holding=self.monitor.grasp.body >= 0,
         )
 
     def solve_ee(self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0) -> IKResult | None:
@@ -260,7 +264,9 @@ class MujocoRobot:
         dur_s = float(d.time - t0)
         self.time_in_actions += dur_s
         err = float(np.linalg.norm(self.ee_pose()[:3] - self._ee_cmd.translation()))
-        return ActionOutcome(action=Action(), duration=dur_s, ik_error=0.0, tracking_error=err, holding=self.holding >= 0)
+        return ActionOutcome(
+            action=Action(), duration=dur_s, ik_error=0.0, tracking_error=err, holding=self.holding >= 0
+        )
 
     @property
     def joint_command(self) -> np.ndarray:
@@ -309,7 +315,14 @@ class MujocoRobot:
         ac = self.config.actions
         start = self._ee_cmd
         dp, dr = action.ee_translation, action.ee_rotation
-        n = int(max(1, np.ceil(max(np.linalg.norm(dp) / ac.waypoint_spacing, np.linalg.norm(dr) / ac.waypoint_rotation))))
+        n = int(
+            max(
+                1,
+                np.ceil(
+                    max(np.linalg.norm(dp) / ac.waypoint_spacing, np.linalg.norm(dr) / ac.waypoint_rotation)
+                ),
+            )
+        )
         qs = [self._q_cmd.copy()]
         q = self._q_cmd.copy()
         err = 0.0
@@ -323,7 +336,9 @@ class MujocoRobot:
             q = res.q
             qs.append(q.copy())
             err = res.position_error
-        self._ee_cmd = mink.SE3.from_rotation_and_translation(mink.SO3.exp(dr) @ rot, start.translation() + dp)
+        self._ee_cmd = mink.SE3.from_rotation_and_translation(
+            mink.SO3.exp(dr) @ rot, start.translation() + dp
+        )
         return qs, err
 
     def _do_motion(self, action: Action) -> float:

@@ -44,10 +44,10 @@ class TiagoConfig:
     # force (kp * error) does not vanish on thin objects; the real gripper closes under force control.
     gripper_forcerange: float = 40.0  # N per finger; PAL gripper grasp force is tens of newtons
     finger_friction: float = 1.5
-    base_kp: float = 40000.0  # N/m on base_x/base_y; not in the figures (menagerie drives wheels)
+    base_kp: float = 100000.0  # N/m on base_x/base_y; not in the figures (menagerie drives wheels)
     base_kv: float = 6000.0
-    base_yaw_kp: float = 8000.0  # N m / rad
-    base_yaw_kv: float = 1200.0
+    base_yaw_kp: float = 20000.0  # N m / rad
+    base_yaw_kv: float = 1000.0
     base_forcerange: float = 400.0  # N: a blocked base pushes with at most this force
     gravity_compensation: bool = True  # arm/torso controllers of TIAGo compensate gravity
 
@@ -71,7 +71,9 @@ def quat_from_axes(x: np.ndarray | list[float], y: np.ndarray | list[float]) -> 
     return q.tolist()
 
 
-def add_tiago(spec: mujoco.MjSpec, cfg: TiagoConfig | None = None, figures: RobotFigures | None = None) -> None:
+def add_tiago(
+    spec: mujoco.MjSpec, cfg: TiagoConfig | None = None, figures: RobotFigures | None = None
+) -> None:
     """Add TIAGo++ to ``spec``'s world body at the origin. ``spec.compiler.degree`` must be False."""
     cfg = cfg or TiagoConfig()
     fig = figures or load_figures()
@@ -122,7 +124,12 @@ def add_tiago(spec: mujoco.MjSpec, cfg: TiagoConfig | None = None, figures: Robo
 
     base = spec.worldbody.add_body(name="base_link", pos=[0, 0, 0])
     bf = fig.body("base_link")
-    base.mass, base.ipos, base.inertia, base.explicitinertial = bf.mass, list(bf.ipos), list(bf.diaginertia), True
+    base.mass, base.ipos, base.inertia, base.explicitinertial = (
+        bf.mass,
+        list(bf.ipos),
+        list(bf.diaginertia),
+        True,
+    )
     base.add_joint(name="base_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
     base.add_joint(name="base_y", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 1, 0])
     base.add_joint(name="base_yaw", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
@@ -133,16 +140,16 @@ def add_tiago(spec: mujoco.MjSpec, cfg: TiagoConfig | None = None, figures: Robo
     _add_geoms(spec, bodies, fig, cfg)
     _add_actuators(spec, fig, cfg)
     _add_sensors(spec, bodies, fig)
-    for a, b in fig.contact_excludes:
-        spec.add_exclude(bodyname1=a, bodyname2=b)
+    for name1, name2 in fig.contact_excludes:
+        spec.add_exclude(bodyname1=name1, bodyname2=name2)
     # Primitive shapes of neighbouring links overlap at the joints (the meshes do not): exclude each arm
     # link against the links up to two further down its chain, and the shoulder against the torso.
     for side in SIDES:
         chain = [f"arm_{side}_{i}_link" for i in range(1, 8)] + [f"wrist_{side}_ft_link"]
         chain += [f"gripper_{side}_left_finger_link", f"gripper_{side}_right_finger_link"]
-        for i, a in enumerate(chain):
-            for b in chain[i + 2 : i + 4]:
-                spec.add_exclude(bodyname1=a, bodyname2=b)
+        for i, link in enumerate(chain):
+            for other in chain[i + 2 : i + 4]:
+                spec.add_exclude(bodyname1=link, bodyname2=other)
         spec.add_exclude(bodyname1=f"arm_{side}_3_link", bodyname2="torso_lift_link")
 
 
@@ -184,7 +191,7 @@ def _add_geoms(
     white, grey, dark = (0.9, 0.9, 0.9, 1.0), (0.55, 0.55, 0.58, 1.0), (0.2, 0.2, 0.22, 1.0)
     base = bodies["base_link"]
     r = fig.base_footprint_radius
-    # Round base from 1 cm above the floor to 0.29 m (figures' note): planar joints carry it, no floor contact.
+    # Round base 1 cm above the floor up to 0.29 m (figures' note); planar joints: no floor contact.
     _geom(base, "base_link_collision", G.mjGEOM_CYLINDER, size=[r, 0.14], pos=[0, 0, 0.15], rgba=grey)
     _geom(
         base,
@@ -198,10 +205,31 @@ def _add_geoms(
         if name.startswith("wheel_"):
             _geom(body, f"{name}_visual", G.mjGEOM_CYLINDER, size=[0.0762, 0.02], rgba=dark, collide=False)
     torso = bodies["torso_lift_link"]
-    _geom(torso, "torso_lift_link_collision", G.mjGEOM_BOX, size=[0.1, 0.13, 0.12], pos=[0.0, 0, -0.09], rgba=white)
-    _geom(bodies["head_1_link"], "head_1_link_collision", G.mjGEOM_BOX, size=[0.05, 0.07, 0.05], pos=[0, 0, 0.05], rgba=white)
+    _geom(
+        torso,
+        "torso_lift_link_collision",
+        G.mjGEOM_BOX,
+        size=[0.1, 0.13, 0.12],
+        pos=[0.0, 0, -0.09],
+        rgba=white,
+    )
+    _geom(
+        bodies["head_1_link"],
+        "head_1_link_collision",
+        G.mjGEOM_BOX,
+        size=[0.05, 0.07, 0.05],
+        pos=[0, 0, 0.05],
+        rgba=white,
+    )
     # head_2 frame: x forward, y up, z = -left (rotated +90 deg about x from head_1).
-    _geom(bodies["head_2_link"], "head_2_link_collision", G.mjGEOM_BOX, size=[0.07, 0.07, 0.12], pos=[0.02, 0.07, 0], rgba=white)
+    _geom(
+        bodies["head_2_link"],
+        "head_2_link_collision",
+        G.mjGEOM_BOX,
+        size=[0.07, 0.07, 0.12],
+        pos=[0.02, 0.07, 0],
+        rgba=white,
+    )
 
     for side in SIDES:
         for i in range(1, 7):
@@ -212,13 +240,34 @@ def _add_geoms(
             if np.linalg.norm(p) < 1e-6:
                 _geom(bodies[name], f"{name}_collision", G.mjGEOM_SPHERE, size=[radius], rgba=white)
             else:
-                _geom(bodies[name], f"{name}_collision", G.mjGEOM_CAPSULE, size=[radius], fromto=[0, 0, 0] + p, rgba=white)
+                _geom(
+                    bodies[name],
+                    f"{name}_collision",
+                    G.mjGEOM_CAPSULE,
+                    size=[radius],
+                    fromto=[0, 0, 0] + p,
+                    rgba=white,
+                )
         sgn = 1.0 if side == "right" else -1.0
         a7 = bodies[f"arm_{side}_7_link"]
-        _geom(a7, f"arm_{side}_7_link_collision", G.mjGEOM_CYLINDER, size=[0.04, 0.02], pos=[0, 0, sgn * 0.02], rgba=dark)
+        _geom(
+            a7,
+            f"arm_{side}_7_link_collision",
+            G.mjGEOM_CYLINDER,
+            size=[0.04, 0.02],
+            pos=[0, 0, sgn * 0.02],
+            rgba=dark,
+        )
         ft = bodies[f"wrist_{side}_ft_link"]
         # Palm between the F/T sensor and the finger roots (arm_7 frame: z approach, x closing).
-        _geom(ft, f"gripper_{side}_palm_collision", G.mjGEOM_BOX, size=[0.035, 0.065, 0.03], pos=[0, 0, sgn * 0.07], rgba=grey)
+        _geom(
+            ft,
+            f"gripper_{side}_palm_collision",
+            G.mjGEOM_BOX,
+            size=[0.035, 0.065, 0.03],
+            pos=[0, 0, sgn * 0.07],
+            rgba=grey,
+        )
         site = ft.add_site(name=f"wrist_{side}_ft_site", pos=[0, 0, 0])
         site.group = ROBOT_GROUP
         tool = ft.add_site(name=f"gripper_{side}_grasping_frame", pos=[0, 0, sgn * TOOL_OFFSET])
@@ -255,7 +304,9 @@ def _add_geoms(
 
 
 def _add_actuators(spec: mujoco.MjSpec, fig: RobotFigures, cfg: TiagoConfig) -> None:
-    def position(joint: str, kp: float, kv: float, ctrlrange: tuple[float, float] | None, forcerange: float | None) -> None:
+    def position(
+        joint: str, kp: float, kv: float, ctrlrange: tuple[float, float] | None, forcerange: float | None
+    ) -> None:
         a = spec.add_actuator(name=joint, target=joint, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         a.set_to_position(kp=kp, kv=kv)
         if ctrlrange is not None:
@@ -286,7 +337,10 @@ def _add_actuators(spec: mujoco.MjSpec, fig: RobotFigures, cfg: TiagoConfig) -> 
 
 def _add_sensors(spec: mujoco.MjSpec, bodies: dict[str, mujoco.MjsBody], fig: RobotFigures) -> None:
     for side in SIDES:
-        for kind, stype in (("force", mujoco.mjtSensor.mjSENS_FORCE), ("torque", mujoco.mjtSensor.mjSENS_TORQUE)):
+        for kind, stype in (
+            ("force", mujoco.mjtSensor.mjSENS_FORCE),
+            ("torque", mujoco.mjtSensor.mjSENS_TORQUE),
+        ):
             s = spec.add_sensor(name=f"wrist_{side}_ft_{kind}", type=stype)
             s.objtype = mujoco.mjtObj.mjOBJ_SITE
             s.objname = f"wrist_{side}_ft_site"

@@ -32,9 +32,16 @@ class TrainingSim(MujocoRobot):
     def snapshot(self) -> SimSnapshot:
         d = self.data
         return SimSnapshot(
-            qpos=d.qpos.copy(), qvel=d.qvel.copy(), act=d.act.copy(), ctrl=d.ctrl.copy(), time=float(d.time),
-            q_cmd=self._q_cmd.copy(), base_cmd=self._base_cmd.copy(), ee_cmd=self._ee_cmd.wxyz_xyz.copy(),
-            grasp_body=self.monitor.grasp.body, grasp_articulated=self.monitor.grasp.articulated,
+            qpos=d.qpos.copy(),
+            qvel=d.qvel.copy(),
+            act=d.act.copy(),
+            ctrl=d.ctrl.copy(),
+            time=float(d.time),
+            q_cmd=self._q_cmd.copy(),
+            base_cmd=self._base_cmd.copy(),
+            ee_cmd=self._ee_cmd.wxyz_xyz.copy(),
+            grasp_body=self.monitor.grasp.body,
+            grasp_articulated=self.monitor.grasp.articulated,
         )
 
     def restore(self, snap: SimSnapshot) -> None:

@@ -36,7 +36,10 @@ class SceneInfo:
     articulated: list[ArticulatedPart] = field(default_factory=list)
     touchable_geoms: list[str] = field(default_factory=list)
     robot_start: tuple[float, float, float] = (0.0, 0.0, 0.0)  # base x, y (m), yaw (rad) in the world
-    workspace: tuple[tuple[float, float, float], tuple[float, float, float]] = ((0.2, -1.2, 0.02), (2.2, 1.2, 2.0))
+    workspace: tuple[tuple[float, float, float], tuple[float, float, float]] = (
+        (0.2, -1.2, 0.02),
+        (2.2, 1.2, 2.0),
+    )
     # point-cloud crop box (lo, hi) in the robot base frame, m
 
 

@@ -31,7 +31,11 @@ class TabletopScene(Scene):
         hx, hy, hz = c.table_half_size
         top = c.table_height
         table = add_box_body(
-            spec.worldbody, "table", (c.table_center[0], c.table_center[1], top - hz), (hx, hy, hz), rgba=(0.55, 0.4, 0.25, 1)
+            spec.worldbody,
+            "table",
+            (c.table_center[0], c.table_center[1], top - hz),
+            (hx, hy, hz),
+            rgba=(0.55, 0.4, 0.25, 1),
         )
         leg_h = (top - 2 * hz) / 2
         for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
@@ -45,7 +49,12 @@ class TabletopScene(Scene):
             g.group = 0
         bx, by, bz = c.box_half_size
         add_box_body(
-            spec.worldbody, "box", (c.box_xy[0], c.box_xy[1], top + bz + 1e-4), (bx, by, bz),
-            rgba=(0.85, 0.2, 0.15, 1), free=True, mass=c.box_mass,
+            spec.worldbody,
+            "box",
+            (c.box_xy[0], c.box_xy[1], top + bz + 1e-4),
+            (bx, by, bz),
+            rgba=(0.85, 0.2, 0.15, 1),
+            free=True,
+            mass=c.box_mass,
         )
         return SceneInfo(graspables=["box"], touchable_geoms=["box"])

@@ -42,7 +42,9 @@ class WristForceTorque:
         rot_t = data.site_xmat[self.site].reshape(3, 3).T
         wu = self._mass * self._g  # (3,) weight of the gripper as an upward force
         a = data.subtree_com[self.body] - data.site_xpos[self.site]
-        arm_x_w = np.array([a[1] * wu[2] - a[2] * wu[1], a[2] * wu[0] - a[0] * wu[2], a[0] * wu[1] - a[1] * wu[0]])
+        arm_x_w = np.array(
+            [a[1] * wu[2] - a[2] * wu[1], a[2] * wu[0] - a[0] * wu[2], a[0] * wu[1] - a[1] * wu[0]]
+        )
         out = np.empty(6)
         out[:3] = data.sensordata[self._f] - rot_t @ wu
         out[3:] = data.sensordata[self._t] - rot_t @ arm_x_w

@@ -68,8 +68,18 @@ class DepthCamera:
         pos = data.cam_xpos[self.cam_id].copy()
         dirs = self._dirs_cam @ data.cam_xmat[self.cam_id].reshape(3, 3).T
         mujoco.mj_multiRay(
-            model, data, pos, dirs.reshape(-1), self._geomgroup, 1, -1, self._geomid, self._dist, None,
-            dirs.shape[0], self._cutoff,
+            model,
+            data,
+            pos,
+            dirs.reshape(-1),
+            self._geomgroup,
+            1,
+            -1,
+            self._geomid,
+            self._dist,
+            None,
+            dirs.shape[0],
+            self._cutoff,
         )
         return pos, dirs
 
@@ -95,7 +105,9 @@ class DepthCamera:
         x, y, yaw = data.qpos[self._base_x], data.qpos[self._base_y], data.qpos[self._base_yaw]
         cy, sy = np.cos(yaw), np.sin(yaw)
         rel = world - np.array([x, y, 0.0])
-        base = np.stack([cy * rel[:, 0] + sy * rel[:, 1], -sy * rel[:, 0] + cy * rel[:, 1], rel[:, 2]], axis=1)
+        base = np.stack(
+            [cy * rel[:, 0] + sy * rel[:, 1], -sy * rel[:, 0] + cy * rel[:, 1], rel[:, 2]], axis=1
+        )
         lo, hi = np.asarray(workspace[0]), np.asarray(workspace[1])
         base = base[np.all((base >= lo) & (base <= hi), axis=1)]
         return downsample(base, c.num_points, rng)
@@ -107,7 +119,10 @@ def downsample(points: np.ndarray, n: int, rng: np.random.Generator | None = Non
     if p == 0:
         return PointCloud(points=np.zeros((n, 3), dtype=np.float32), valid=0)
     if p > n:
-        idx = fpsample.bucket_fps_kdline_sampling(np.ascontiguousarray(points, dtype=np.float32), n, h=5)
+        # start_idx fixed: fpsample otherwise picks a random start and clouds would not repeat.
+        idx = fpsample.bucket_fps_kdline_sampling(
+            np.ascontiguousarray(points, dtype=np.float32), n, h=5, start_idx=0
+        )
         return PointCloud(points=points[np.asarray(idx)].astype(np.float32), valid=n)
     rng = rng or np.random.default_rng(0)
     extra = rng.integers(0, p, n - p)

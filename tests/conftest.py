@@ -1,0 +1,7 @@
+"""Shared test settings: offline, single-threaded numerics, headless GL."""
+
+import os
+
+os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("OMP_NUM_THREADS", "1")

@@ -1,0 +1,29 @@
+"""Only the training simulator can snapshot/restore; the deployment robot cannot."""
+
+import numpy as np
+
+from safemimic.world.action import Action
+from safemimic.world.robot.interface import Robot
+from safemimic.world.robot.mujoco_robot import MujocoRobot
+from safemimic.world.robot.training_sim import TrainingSim
+from safemimic.world.scenes import TabletopScene
+
+
+def test_deployment_robot_has_no_restore() -> None:
+    r = MujocoRobot(None)
+    assert isinstance(r, Robot)
+    assert not hasattr(r, "restore") and not hasattr(r, "snapshot")
+
+
+def test_snapshot_restore_roundtrip() -> None:
+    sim = TrainingSim(TabletopScene())
+    sim.reset(seed=0)
+    snap = sim.snapshot()
+    ee0 = sim.ee_pose().copy()
+    sim.act(Action.ee([0.1, 0.0, 0.0]))
+    sim.restore(snap)
+    np.testing.assert_allclose(sim.ee_pose(), ee0, atol=1e-9)
+    a = sim.act(Action.ee([0.05, 0, 0]))
+    sim.restore(snap)
+    b = sim.act(Action.ee([0.05, 0, 0]))
+    assert a.tracking_error == b.tracking_error
