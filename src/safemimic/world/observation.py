@@ -30,6 +30,8 @@ class Observation:
         joint_positions: (8,) torso lift (m) then the 7 arm joints (rad) of the active arm.
         base_pose: (3,) odometry of the base in the world: x, y (m), yaw (rad).
         time: simulated seconds since reset.
+        segmentation: (N,) body id of each point, standing in for an object segmenter; used only to crop
+            an object's points for grasp detection (networks never see it). None on a robot without one.
     """
 
     points: np.ndarray
@@ -41,6 +43,7 @@ class Observation:
     joint_positions: np.ndarray
     base_pose: np.ndarray
     time: float
+    segmentation: np.ndarray | None = None  # (N,) int32 body id per point (-1 unknown); perception only
 
     def ft_one_hot(self) -> np.ndarray:
         """(6,) float32 one-hot of ``ft_bin``."""

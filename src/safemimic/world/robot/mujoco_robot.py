@@ -148,6 +148,7 @@ class MujocoRobot:
             joint_positions=d.qpos[self._arm_q].copy(),
             base_pose=d.qpos[self._base_q].copy(),
             time=float(d.time),
+            segmentation=cloud.bodies,
         )
 
     def ee_pose(self) -> np.ndarray:

@@ -31,10 +31,15 @@ class PointCloudConfig:
 
 @dataclass(frozen=True)
 class PointCloud:
-    """``points`` (N, 3) float32 in the robot base frame; ``valid`` real points (rest are repeats)."""
+    """``points`` (N, 3) float32 in the robot base frame; ``valid`` real points (rest are repeats).
+
+    ``bodies`` (N,) int32: the simulator body each point lies on (-1 unknown). It stands in for an
+    object detector/segmenter on the real robot; only perception code (object crops) may read it.
+    """
 
     points: np.ndarray
     valid: int
+    bodies: np.ndarray
 
 
 class DepthCamera:
@@ -59,6 +64,7 @@ class DepthCamera:
         n = self._dirs_cam.shape[0]
         self._geomid = np.zeros(n, dtype=np.int32)
         self._dist = np.zeros(n, dtype=np.float64)
+        self._body_of_geom = model.geom_bodyid.astype(np.int32)
         self._base_x = model.joint("base_x").qposadr[0]
         self._base_y = model.joint("base_y").qposadr[0]
         self._base_yaw = model.joint("base_yaw").qposadr[0]
@@ -100,6 +106,7 @@ class DepthCamera:
                 raise ValueError("depth noise needs an rng: pass rng=np.random.default_rng(seed)")
             depth = depth + rng.normal(0.0, 1.0, depth.shape) * c.depth_noise_std * depth**2
         keep = hit & (depth >= self.min_depth) & (depth <= self.max_depth)
+        body = np.where(self._geomid >= 0, self._body_of_geom[np.maximum(self._geomid, 0)], -1)[keep]
         rng_dist = depth[keep] / self._cos[keep]
         world = pos + dirs[keep] * rng_dist[:, None]  # (P, 3)
         x, y, yaw = data.qpos[self._base_x], data.qpos[self._base_y], data.qpos[self._base_yaw]
@@ -109,21 +116,29 @@ class DepthCamera:
             [cy * rel[:, 0] + sy * rel[:, 1], -sy * rel[:, 0] + cy * rel[:, 1], rel[:, 2]], axis=1
         )
         lo, hi = np.asarray(workspace[0]), np.asarray(workspace[1])
-        base = base[np.all((base >= lo) & (base <= hi), axis=1)]
-        return downsample(base, c.num_points, rng)
+        inside = np.all((base >= lo) & (base <= hi), axis=1)
+        return downsample(base[inside], c.num_points, rng, body[inside])
 
 
-def downsample(points: np.ndarray, n: int, rng: np.random.Generator | None = None) -> PointCloud:
-    """Exactly ``n`` points: FPS when there are more, repeats of real points when fewer, zeros if none."""
+def downsample(
+    points: np.ndarray, n: int, rng: np.random.Generator | None = None, bodies: np.ndarray | None = None
+) -> PointCloud:
+    """Exactly ``n`` points: FPS when there are more, repeats of real points when fewer, zeros if none.
+
+    ``points`` (P, 3); ``bodies`` (P,) optional body id per point, carried along (-1 if not given)."""
     p = points.shape[0]
+    if bodies is None:
+        bodies = np.full(p, -1, dtype=np.int32)
     if p == 0:
-        return PointCloud(points=np.zeros((n, 3), dtype=np.float32), valid=0)
+        return PointCloud(np.zeros((n, 3), dtype=np.float32), 0, np.full(n, -1, dtype=np.int32))
     if p > n:
         # start_idx fixed: fpsample otherwise picks a random start and clouds would not repeat.
-        idx = fpsample.bucket_fps_kdline_sampling(
-            np.ascontiguousarray(points, dtype=np.float32), n, h=5, start_idx=0
+        idx = np.asarray(
+            fpsample.bucket_fps_kdline_sampling(
+                np.ascontiguousarray(points, dtype=np.float32), n, h=5, start_idx=0
+            )
         )
-        return PointCloud(points=points[np.asarray(idx)].astype(np.float32), valid=n)
-    rng = rng or np.random.default_rng(0)
-    extra = rng.integers(0, p, n - p)
-    return PointCloud(points=np.concatenate([points, points[extra]]).astype(np.float32), valid=p)
+    else:
+        rng = rng or np.random.default_rng(0)
+        idx = np.concatenate([np.arange(p), rng.integers(0, p, n - p)])
+    return PointCloud(points[idx].astype(np.float32), min(p, n), bodies[idx].astype(np.int32))
