@@ -38,6 +38,14 @@ class ActionOutcome:
     holding: bool
 
 
+class IKSolution(Protocol):
+    """What :meth:`Robot.solve_ee` returns: joint targets ``q`` (8,) and the residual errors."""
+
+    q: np.ndarray
+    position_error: float
+    orientation_error: float
+
+
 @runtime_checkable
 class Robot(Protocol):
     def observe(self) -> Observation: ...
@@ -52,4 +60,17 @@ class Robot(Protocol):
 
     def hold(self, seconds: float) -> None:
         """Keep the current commands for ``seconds`` (the robot stays where it is)."""
+        ...
+
+    def solve_ee(self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0) -> IKSolution | None:
+        """Plan joint targets (torso + arm) putting the tool at ``pose`` (7,) in the base frame."""
+        ...
+
+    def move_joints(self, q: np.ndarray, speed: float = 0.8) -> ActionOutcome:
+        """Joint-space motion of torso + arm to ``q`` (8,); undone by moving back to the prior command."""
+        ...
+
+    @property
+    def joint_command(self) -> np.ndarray:
+        """(8,) commanded torso + arm joint positions."""
         ...

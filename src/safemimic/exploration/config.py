@@ -1,0 +1,19 @@
+"""Hyperparameters of safe exploration; defaults are the paper's (Appendix A, Table of hyperparameters)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ExplorationConfig:
+    epsilon: float = 0.7  # SQF threshold: candidates with Q_safe > epsilon are dropped
+    sigma: float = 0.05  # std of the Gaussian around the human actions (m, rad)
+    num_samples: int = 8  # m, action sequences sampled per segment (not given in the paper)
+    max_actions_per_mode: int = 50  # actions without success before backtracking to the grasp segment
+    num_grasp_modes: int = 3  # grasp candidates clustered with K-medoids into this many modes
+    max_segment_attempts: int = 2  # resampled attempts of a segment with no grasp to fall back to
+    check_success_every_action: bool = True  # deviation: the pseudocode checks at trajectory ends only;
+    # checking after every action (as the text describes) stops as soon as the goal is reached.
+    pregrasp_distance: float = 0.12  # m the gripper stands back along its approach before grasping
+    max_total_actions: int = 400  # hard cap per run, so a hopeless task ends

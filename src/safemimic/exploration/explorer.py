@@ -1,0 +1,422 @@
+"""SafeMimic's safe and autonomous exploration: the paper's Algorithm 1.
+
+For each segment in turn: a grasping segment executes the grasp mode closest to the human's (or the
+policy memory's prediction), and keeps the others; a navigation or manipulation segment samples ``m``
+action sequences around the human motion, tau_j ~ N(tau_human, sigma), and runs ``safe_explore``:
+drop first actions with Q_safe > epsilon, sort the rest by Q_safe ascending, execute one, recurse on
+the next step, and if that fails backtrack one step by executing the inverse action, then try the
+next. After ``max_actions_per_mode`` actions without success, everything since the last grasping
+segment is undone by executing inverses (the robot moves back; nothing restores a simulator state) and
+the next grasp mode is tried. Success of a segment is checked with its semantic goal through a
+``SuccessDetector``.
+
+The explorer sees observations and risks only. Real failures are recorded by whoever passes
+``observer`` (the evaluation's human monitor), which is called with each execution event.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from safemimic.exploration.config import ExplorationConfig
+from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler
+from safemimic.exploration.risk import RiskModel, ZeroRisk
+from safemimic.exploration.success import SuccessDetector
+from safemimic.exploration.trace import Trace
+from safemimic.world.action import (
+    ACTION_DIM,
+    MAX_BASE_ROTATION,
+    MAX_BASE_TRANSLATION,
+    MAX_EE_ROTATION,
+    MAX_EE_TRANSLATION,
+    Action,
+)
+from safemimic.world.robot.interface import Robot
+
+NAVIGATION, GRASPING, MANIPULATION = "navigation", "grasping", "manipulation"
+
+
+@dataclass(frozen=True)
+class SegmentGoal:
+    """One segment as the explorer needs it.
+
+    Attributes:
+        name: the semantic goal checked by the success detector, e.g. ``place(item, box)``.
+        kind: ``navigation`` | ``grasping`` | ``manipulation``.
+        actions: the human motion translated to the robot (base twists / end-effector deltas / gripper
+            commands); for grasping segments it is not executed (the grasp mode is).
+        target_body: grasping: id of the object to grasp, as the robot's perception labels it.
+        human_approach: grasping: (3,) the human's approach direction in the robot base frame.
+        sampler: optional ``(rng, m) -> (m, T, 10)`` replacing the Gaussian around the human (the
+            policy memory's predictions).
+        grasp_prior: optional ``(obs) -> GraspCandidate | None`` (the policy memory's grasp).
+    """
+
+    name: str
+    kind: str
+    actions: tuple[Action, ...] = ()
+    target_body: int = -1
+    human_approach: np.ndarray | None = None
+    sampler: Callable[[np.random.Generator, int], np.ndarray] | None = None
+    grasp_prior: Callable[[Any], GraspCandidate | None] | None = None
+
+
+@dataclass
+class SegmentOutcome:
+    name: str
+    success: bool
+    actions: int  # executed in this segment's final attempt, inverses included
+    grasp_mode: int = -1
+
+
+@dataclass
+class ExplorationResult:
+    success: bool
+    stage_success: list[bool]  # per segment: completed, in order
+    actions_executed: int  # every executed action, inverses and joint moves included
+    backtracks: int  # single-step inverse actions
+    grasp_switches: int
+    explored_actions: int  # forward actions tried during exploration (the paper's exploration count)
+    segments: list[SegmentOutcome] = field(default_factory=list)
+    stopped: str = ""  # why the run ended early, if it did
+
+
+@dataclass
+class _Step:
+    kind: str  # "action" | "joints"
+    action: Action | None = None
+    q_from: np.ndarray | None = None
+    q_to: np.ndarray | None = None
+
+
+@dataclass
+class _GraspContext:
+    index: int
+    modes: list[GraspCandidate]
+    mark: int  # stack length before this grasp segment executed anything
+    tried: int = 0
+
+
+class _Abort(Exception):
+    """The segment's action budget is spent: unwind to the last grasp."""
+
+
+class _Stop(Exception):
+    """The run's hard cap on actions is reached."""
+
+
+_LIMITS = (
+    (slice(0, 3), MAX_EE_TRANSLATION),
+    (slice(3, 6), MAX_EE_ROTATION),
+    (slice(6, 8), MAX_BASE_TRANSLATION),
+)
+
+
+def clip_action_vector(v: np.ndarray) -> np.ndarray:
+    """Scale each part of a (10,) vector back inside the per-action limits."""
+    v = np.array(v, dtype=np.float64)
+    for sl, lim in _LIMITS:
+        n = np.linalg.norm(v[sl])
+        if n > lim:
+            v[sl] *= lim / n
+    v[8] = np.clip(v[8], -MAX_BASE_ROTATION, MAX_BASE_ROTATION)
+    return v
+
+
+def sample_around(actions: tuple[Action, ...], m: int, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """(m, T, 10): the human sequence plus N(0, sigma) on the motion entries it uses.
+
+    The first sample is the human sequence itself; gripper commands are kept as they are; noise goes only
+    on the parts an action moves (arm or base), so a base action stays a base action."""
+    base = np.stack([a.vector for a in actions]) if actions else np.zeros((0, ACTION_DIM))
+    out = np.repeat(base[None], m, axis=0)
+    if base.shape[0] == 0:
+        return out
+    mask = np.zeros_like(base)
+    for t, a in enumerate(actions):
+        if a.moves_arm:
+            mask[t, 0:6] = 1.0
+            if not np.any(a.ee_rotation):
+                mask[t, 3:6] = 0.0
+        if a.moves_base:
+            mask[t, 6:9] = 1.0
+    noise = rng.normal(0.0, sigma, size=out.shape) * mask[None]
+    noise[0] = 0.0
+    out = out + noise
+    for j in range(m):
+        for t in range(base.shape[0]):
+            out[j, t] = clip_action_vector(out[j, t])
+    return out
+
+
+class Explorer:
+    """Runs Algorithm 1 over a list of :class:`SegmentGoal` on a :class:`Robot`."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        risk: RiskModel | None,
+        success: SuccessDetector,
+        config: ExplorationConfig | None = None,
+        seed: int = 0,
+        trace: Trace | None = None,
+        observer: Callable[[dict[str, Any]], None] | None = None,
+        grasp_sampler: GraspModeSampler | None = None,
+    ) -> None:
+        self.robot = robot
+        self.risk: RiskModel = risk if risk is not None else ZeroRisk()
+        self.success = success
+        self.config = config or ExplorationConfig()
+        self.rng = np.random.default_rng(seed)
+        self.trace = trace if trace is not None else Trace()
+        self.observer = observer
+        self.grasp_sampler = grasp_sampler or GraspModeSampler()
+        self.stack: list[_Step] = []
+        self.actions_executed = 0
+        self.backtracks = 0
+        self.grasp_switches = 0
+        self.explored = 0
+        self._segment = -1
+        self._budget_used = 0
+        self._segment_actions = 0
+
+    # -- primitive steps ----------------------------------------------------------------------------
+    def _record(self, kind: str, action: Action | None, inverse: bool, q_safe: float | None) -> None:
+        self.actions_executed += 1
+        self._segment_actions += 1
+        obs_ee = self.robot.ee_pose()[:3].tolist() if hasattr(self.robot, "ee_pose") else None
+        ev = self.trace.add(
+            "execute",
+            segment=self._segment,
+            kind=kind,
+            action=None if action is None else action.vector.tolist(),
+            inverse=inverse,
+            q_safe=q_safe,
+            ee=obs_ee,
+            real_failures={},
+        )
+        if self.observer is not None:
+            self.observer(ev)
+        if self.actions_executed >= self.config.max_total_actions:
+            raise _Stop(f"reached the cap of {self.config.max_total_actions} actions")
+
+    def _do_action(self, a: Action, q_safe: float | None = None, count: bool = True) -> Any:
+        out = self.robot.act(a)
+        self.stack.append(_Step("action", action=a))
+        if count:
+            self._budget_used += 1
+        self._record("action", a, False, q_safe)
+        return out
+
+    def _do_joints(self, q: np.ndarray) -> Any:
+        q_from = self.robot.joint_command
+        out = self.robot.move_joints(q)
+        self.stack.append(_Step("joints", q_from=q_from, q_to=np.asarray(q).copy()))
+        self._record("joints", None, False, None)
+        return out
+
+    def _undo_last(self, count: bool = True) -> None:
+        step = self.stack.pop()
+        if step.kind == "action":
+            assert step.action is not None
+            self.robot.act(step.action.inverse())
+            self._record("action", step.action.inverse(), True, None)
+        else:
+            assert step.q_from is not None
+            self.robot.move_joints(step.q_from)
+            self._record("joints", None, True, None)
+        self.backtracks += 1
+        if count:
+            self._budget_used += 1
+
+    def _unwind(self, mark: int) -> None:
+        while len(self.stack) > mark:
+            self._undo_last(count=False)
+
+    def _succeeded(self, seg: SegmentGoal) -> bool:
+        return bool(self.success.check(seg.name, self.robot))
+
+    # -- safe_explore ---------------------------------------------------------------------------------
+    def _safe_explore(self, samples: np.ndarray, t: int, seg: SegmentGoal) -> bool:
+        """Algorithm 1's recursive procedure on the (m, T, 10) samples from step ``t``."""
+        if t >= samples.shape[1]:
+            return self._succeeded(seg)
+        _, first = np.unique(samples[:, t], axis=0, return_index=True)
+        cands = samples[np.sort(first), t]  # identical candidates (gripper steps) once, sample order kept
+        obs = self.robot.observe()
+        risks = np.asarray(self.risk.risks(obs, cands), dtype=np.float64)  # (m, K)
+        q = risks.max(axis=1) if risks.size else np.zeros(len(cands))
+        order = np.argsort(q, kind="stable")
+        eps = self.config.epsilon
+        self.trace.add(
+            "candidates",
+            segment=self._segment,
+            depth=t,
+            candidates=[
+                {
+                    "action": cands[i].tolist(),
+                    "risks": risks[i].tolist(),
+                    "q_safe": float(q[i]),
+                    "filtered": bool(q[i] > eps),
+                }
+                for i in order
+            ],
+        )
+        for i in order:
+            if q[i] > eps:
+                break
+            if self._budget_used >= self.config.max_actions_per_mode:
+                raise _Abort()
+            self.explored += 1
+            self._do_action(Action(cands[i]), float(q[i]))
+            if self.config.check_success_every_action and self._succeeded(seg):
+                return True
+            if self._safe_explore(samples, t + 1, seg):
+                return True
+            self.trace.add("backtrack", segment=self._segment, to="step", reason="no safe continuation")
+            self._undo_last()
+        return False
+
+    def _explore_segment(self, seg: SegmentGoal) -> bool:
+        m = self.config.num_samples
+        if seg.sampler is not None:
+            samples = np.asarray(seg.sampler(self.rng, m), dtype=np.float64)
+        else:
+            samples = sample_around(seg.actions, m, self.config.sigma, self.rng)
+        if samples.shape[1] == 0:
+            return self._succeeded(seg)
+        self._budget_used = 0
+        return self._safe_explore(samples, 0, seg)
+
+    # -- grasping -------------------------------------------------------------------------------------
+    def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
+        obs = self.robot.observe()
+        modes = self.grasp_sampler.modes(
+            obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes
+        )
+        if seg.grasp_prior is not None:
+            prior = seg.grasp_prior(obs)
+            if prior is not None:
+                modes = [prior] + modes
+        return modes
+
+    def _execute_grasp(self, g: GraspCandidate, mode: int) -> bool:
+        d = self.config.pregrasp_distance
+        ev = self.trace.add(
+            "grasp_mode",
+            segment=self._segment,
+            mode=mode,
+            pose=g.pose.tolist(),
+            approach=g.approach.tolist(),
+            result="",
+        )
+        obs = self.robot.observe()
+        if obs.gripper_opening < 0.08:
+            self._do_action(Action.open_gripper(), count=False)
+        sol = self.robot.solve_ee(g.pregrasp(d))
+        if sol is None:
+            ev["result"] = "unreachable"
+            return False
+        self._do_joints(sol.q)
+        approach = Action.ee(g.approach * d)
+        risk = float(np.max(self.risk.risks(self.robot.observe(), approach.vector[None])))
+        if risk > self.config.epsilon:
+            ev["result"] = f"approach predicted unsafe (Q_safe {risk:.2f})"
+            return False
+        self._do_action(approach, risk, count=False)
+        out = self._do_action(Action.close_gripper(), count=False)
+        ok = bool(getattr(out, "holding", False))
+        ev["result"] = "holding" if ok else "missed"
+        return ok
+
+    def _next_grasp(self, ctx: _GraspContext) -> bool:
+        while ctx.modes:
+            g = ctx.modes.pop(0)
+            mode = ctx.tried
+            ctx.tried += 1
+            if mode > 0:
+                self.grasp_switches += 1
+            if self._execute_grasp(g, mode):
+                return True
+            self._unwind(ctx.mark)
+        return False
+
+    # -- the run --------------------------------------------------------------------------------------
+    def run(self, segments: list[SegmentGoal]) -> ExplorationResult:
+        n = len(segments)
+        done = [False] * n
+        outcomes: list[SegmentOutcome] = [SegmentOutcome(s.name, False, 0) for s in segments]
+        grasp: _GraspContext | None = None
+        attempts = [0] * n
+        i = 0
+        stopped = ""
+        try:
+            while i < n:
+                seg = segments[i]
+                self._segment = i
+                self._segment_actions = 0
+                if seg.kind == GRASPING:
+                    ctx = _GraspContext(index=i, modes=self._grasp_modes(seg), mark=len(self.stack))
+                    if not self._next_grasp(ctx):
+                        stopped = f"no grasp mode of {seg.name} worked"
+                        break
+                    grasp = ctx
+                    done[i] = True
+                    outcomes[i] = SegmentOutcome(seg.name, True, self._segment_actions, ctx.tried - 1)
+                    i += 1
+                    continue
+                mark = len(self.stack)
+                try:
+                    ok = self._explore_segment(seg)
+                except _Abort:
+                    ok = False
+                    self.trace.add("backtrack", segment=i, to="segment", reason="action budget spent")
+                    self._unwind(mark)
+                outcomes[i] = SegmentOutcome(seg.name, ok, self._segment_actions)
+                self.trace.add("segment", segment=i, name=seg.name, success=ok, actions=self._segment_actions)
+                if ok:
+                    done[i] = True
+                    i += 1
+                    continue
+                if grasp is not None and grasp.modes:
+                    self.trace.add(
+                        "backtrack", segment=i, to="grasp", reason=f"back to {segments[grasp.index].name}"
+                    )
+                    self._segment = grasp.index
+                    self._unwind(grasp.mark)
+                    for k in range(grasp.index, n):
+                        done[k] = False
+                    if not self._next_grasp(grasp):
+                        stopped = f"no grasp mode of {segments[grasp.index].name} worked"
+                        break
+                    done[grasp.index] = True
+                    outcomes[grasp.index] = SegmentOutcome(
+                        segments[grasp.index].name, True, 0, grasp.tried - 1
+                    )
+                    i = grasp.index + 1
+                    continue
+                attempts[i] += 1
+                if attempts[i] >= self.config.max_segment_attempts:
+                    stopped = f"{seg.name} not achieved after {attempts[i]} attempts"
+                    break
+        except _Stop as exc:
+            stopped = str(exc)
+        stage = []
+        ok_so_far = True
+        for d in done:
+            ok_so_far = ok_so_far and d
+            stage.append(ok_so_far)
+        return ExplorationResult(
+            success=all(done),
+            stage_success=stage,
+            actions_executed=self.actions_executed,
+            backtracks=self.backtracks,
+            grasp_switches=self.grasp_switches,
+            explored_actions=self.explored,
+            segments=outcomes,
+            stopped=stopped,
+        )

@@ -1,0 +1,57 @@
+"""The exploration trace: every candidate with its per-mode risks, every execution, backtrack, grasp-mode
+switch and (recorded by the evaluation, not seen by the explorer) every real failure.
+
+Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}``; each event has
+``type`` and ``t`` (index) and, by type:
+
+* ``candidates``: ``segment``, ``depth``, ``candidates``: list of ``{"action": [10], "risks": [K],
+  "q_safe": float, "filtered": bool}`` (sorted as explored: lowest risk first);
+* ``execute``: ``segment``, ``kind`` (``action`` | ``joints`` | ``grasp``), ``action`` ([10] or null),
+  ``inverse`` (bool: a backtrack step), ``q_safe`` (float or null), ``ee`` ([3] base frame),
+  ``base`` ([3] world), ``real_failures`` ({mode: reason}, filled in by the evaluation's observer);
+* ``backtrack``: ``segment``, ``to`` (``step`` | ``grasp``), ``reason``;
+* ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``;
+* ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+TRACE_VERSION = 1
+EVENT_TYPES = ("candidates", "execute", "backtrack", "grasp_mode", "segment")
+
+
+@dataclass
+class Trace:
+    meta: dict[str, Any] = field(default_factory=dict)
+    events: list[dict[str, Any]] = field(default_factory=list)
+
+    def add(self, type_: str, **fields: Any) -> dict[str, Any]:
+        if type_ not in EVENT_TYPES:
+            raise ValueError(f"unknown trace event type {type_!r}; one of {EVENT_TYPES}")
+        ev = {"type": type_, "t": len(self.events), **fields}
+        self.events.append(ev)
+        return ev
+
+    def of_type(self, type_: str) -> list[dict[str, Any]]:
+        return [e for e in self.events if e["type"] == type_]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"version": TRACE_VERSION, "meta": self.meta, "events": self.events}
+
+    def save(self, path: str | Path) -> None:
+        Path(path).write_text(json.dumps(self.to_dict()))
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trace:
+        try:
+            d = json.loads(Path(path).read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path}: not a readable trace file ({exc})") from exc
+        if not isinstance(d, dict) or d.get("version") != TRACE_VERSION or "events" not in d:
+            raise ValueError(f"{path}: not a safemimic trace of version {TRACE_VERSION}")
+        return cls(meta=d.get("meta", {}), events=list(d["events"]))

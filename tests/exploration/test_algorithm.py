@@ -1,0 +1,100 @@
+"""Algorithm 1 on toy problems with known safe paths."""
+
+import numpy as np
+
+from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
+from safemimic.exploration.explorer import sample_around
+from safemimic.world.action import Action
+from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
+
+
+def corridor() -> ToyRobot:
+    # A wall across the straight line at x in [0.12, 0.22], |y| < 0.04: the human path (+x) hits it.
+    return ToyRobot(walls=[(np.array([0.12, -0.04, -1.0]), np.array([0.22, 0.04, 1.0]))])
+
+
+def test_human_first_then_noise() -> None:
+    acts = (Action.ee([0.1, 0, 0]), Action.close_gripper())
+    s = sample_around(acts, 5, 0.05, np.random.default_rng(0))
+    assert s.shape == (5, 2, 10)
+    np.testing.assert_array_equal(s[0, 0], acts[0].vector)
+    assert np.all(s[:, 1] == acts[1].vector)  # gripper commands carry no noise
+    assert np.all(np.linalg.norm(s[:, 0, :3], axis=1) <= 0.15 + 1e-12)
+    assert np.all(s[:, 0, 3:] == 0)  # no rotation noise where the human did not rotate
+
+
+def test_finds_safe_detour_and_never_enters_the_wall() -> None:
+    robot = corridor()
+    goal = PredicateSuccess({"reach": lambda: robot.pos[0] >= 0.29})
+    seg = SegmentGoal("reach", "manipulation", actions=tuple(Action.ee([0.1, 0, 0]) for _ in range(3)))
+    cfg = ExplorationConfig(num_samples=10, sigma=0.05)
+    trace = Trace()
+    res = Explorer(robot, ToyRisk(robot), goal, cfg, seed=1, trace=trace).run([seg])
+    assert res.success and robot.pos[0] >= 0.29
+    assert robot.collisions == 0
+    filtered = [c for e in trace.of_type("candidates") for c in e["candidates"] if c["filtered"]]
+    assert filtered, "the wall must have filtered some candidates"
+
+
+def test_backtracks_by_inverse_actions_when_stuck() -> None:
+    # Two sampled sequences; the straight one looks safer at first but runs into a wall at step 2,
+    # so the explorer must undo its first step (by executing the inverse) and take the sideways one.
+    robot = ToyRobot(walls=[(np.array([0.15, -0.05, -1.0]), np.array([0.25, 0.05, 1.0]))])
+    goal = PredicateSuccess({"reach": lambda: robot.pos[0] >= 0.19})
+    seqs = np.zeros((2, 2, 10))
+    seqs[:, :, 0] = 0.1
+    seqs[1, 0, 1] = 0.1  # sequence 1 steps sideways first
+
+    seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
+    trace = Trace()
+    res = Explorer(robot, ToyRisk(robot, y_penalty=3.0), goal, ExplorationConfig(), trace=trace).run([seg])
+    assert res.success and robot.collisions == 0
+    assert res.backtracks == 1
+    np.testing.assert_allclose(robot.pos, [0.2, 0.1, 0.0])
+    executed = [(e["action"][:2], e["inverse"]) for e in trace.of_type("execute")]
+    assert executed[0] == ([0.1, 0.0], False) and executed[1] == ([-0.1, -0.0], True)
+    assert [e["to"] for e in trace.of_type("backtrack")] == ["step"]
+
+
+def test_switches_grasp_mode_when_post_grasp_exploration_fails() -> None:
+    robot = ToyRobot()
+    goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0, "lift": lambda: robot.pos[2] >= 0.09})
+    segs = [
+        SegmentGoal("grasp", "grasping", target_body=7, human_approach=np.array([1.0, 0, 0])),
+        SegmentGoal("lift", "manipulation", actions=(Action.ee([0, 0, 0.1]),)),
+    ]
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, ExplorationConfig(), trace=trace)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    res = ex.run(segs)
+    assert res.success and robot.held_mode == 1
+    assert res.grasp_switches == 1
+    kinds = [e["to"] for e in trace.of_type("backtrack")]
+    assert "grasp" in kinds
+
+
+def test_budget_forces_grasp_switch() -> None:
+    robot = ToyRobot()
+    # mode 0 can move freely but never succeeds (goal needs mode 2): the 50-action budget must run out.
+    goal = PredicateSuccess(
+        {"grasp": lambda: robot.held_mode >= 0, "lift": lambda: robot.held_mode == 2 and robot.pos[2] > 0.05}
+    )
+    segs = [
+        SegmentGoal("grasp", "grasping", target_body=7),
+        SegmentGoal("lift", "manipulation", actions=tuple(Action.ee([0, 0, 0.03]) for _ in range(4))),
+    ]
+    ex = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(num_samples=4, max_actions_per_mode=50))
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    res = ex.run(segs)
+    assert res.success and robot.held_mode == 2
+    assert res.grasp_switches == 2
+    assert res.backtracks >= 50
+
+
+def test_gives_up_when_nothing_is_safe() -> None:
+    robot = ToyRobot(walls=[(np.array([0.01, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]))])
+    goal = PredicateSuccess({"reach": lambda: robot.pos[0] >= 0.29})
+    seg = SegmentGoal("reach", "manipulation", actions=(Action.ee([0.1, 0, 0]),))
+    res = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig()).run([seg])
+    assert not res.success and res.stopped and robot.collisions == 0
+    assert res.actions_executed == 0
