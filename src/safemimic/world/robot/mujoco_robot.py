@@ -28,7 +28,10 @@ from safemimic.world.sensors.point_cloud import DepthCamera, PointCloudConfig
 # Postures (torso lift m, then arm joints 1..7 rad). HOME_RIGHT holds the tool 0.55 m ahead of the base at
 # 0.85 m height, approach forward, found by IK from random seeds well inside the joint ranges.
 HOME_RIGHT = (0.25, 0.6227, 1.0573, 1.5696, 2.0383, 0.8870, 0.9315, 1.0590)
-TUCK_LEFT = (1.3, 0.4, 3.6, 2.2, 0.0, 0.0, 0.0)  # left arm folded against the torso
+# Left arm folded down beside and behind the torso: every left-arm geom stays behind x = 0 and within
+# y = 0.28 m, so it never meets the furniture the right arm works at (found by a random search for the
+# smallest forward extent without contacts).
+TUCK_LEFT = (-1.0618, 0.8913, 3.7289, 1.2108, -0.7193, -0.8211, 0.6882)
 HEAD_TILT = -0.55  # rad, looks down at table height in front of the robot
 
 
@@ -72,6 +75,11 @@ class MujocoRobot:
 
     def __init__(self, scene: Scene | None = None, config: RobotConfig | None = None, seed: int = 0) -> None:
         self.config = c = config or RobotConfig()
+        if c.world.arm != "right":
+            raise NotImplementedError(
+                "MujocoRobot drives the right arm (HOME_RIGHT / TUCK_LEFT postures); a left-arm mode needs its "
+                "own postures"
+            )
         self.world: WorldModel = build_world(scene, c.world, seed=seed)
         self.model = self.world.model
         self.data = mujoco.MjData(self.model)
@@ -113,7 +121,7 @@ class MujocoRobot:
         d.qpos[self._arm_q] = self._q_cmd
         d.ctrl[self._arm_act] = self._q_cmd
         other = "left" if self.arm == "right" else "right"
-        for i, q in enumerate(TUCK_LEFT if other == "left" else TUCK_LEFT, start=1):
+        for i, q in enumerate(TUCK_LEFT, start=1):
             j = f"arm_{other}_{i}_joint"
             d.qpos[m.joint(j).qposadr[0]] = q
             d.ctrl[m.actuator(j).id] = q
