@@ -166,6 +166,7 @@ class Explorer:
         trace: Trace | None = None,
         observer: Callable[[dict[str, Any]], None] | None = None,
         grasp_sampler: GraspModeSampler | None = None,
+        recorder: Any = None,
     ) -> None:
         self.robot = robot
         self.risk: RiskModel = risk if risk is not None else ZeroRisk()
@@ -175,6 +176,7 @@ class Explorer:
         self.trace = trace if trace is not None else Trace()
         self.observer = observer
         self.grasp_sampler = grasp_sampler or GraspModeSampler()
+        self.recorder = recorder  # optional visualiser: on_candidates(event, obs), on_event(event)
         self.stack: list[_Step] = []
         self.actions_executed = 0
         self.backtracks = 0
@@ -201,6 +203,8 @@ class Explorer:
         )
         if self.observer is not None:
             self.observer(ev)
+        if self.recorder is not None:
+            self.recorder.on_event(ev)
         if self.actions_executed >= self.config.max_total_actions:
             raise _Stop(f"reached the cap of {self.config.max_total_actions} actions")
 
@@ -252,7 +256,7 @@ class Explorer:
         q = risks.max(axis=1) if risks.size else np.zeros(len(cands))
         order = np.argsort(q, kind="stable")
         eps = self.config.epsilon
-        self.trace.add(
+        ev_c = self.trace.add(
             "candidates",
             segment=self._segment,
             depth=t,
@@ -266,6 +270,8 @@ class Explorer:
                 for i in order
             ],
         )
+        if self.recorder is not None:
+            self.recorder.on_candidates(ev_c, obs)
         for i in order:
             if q[i] > eps:
                 break

@@ -41,9 +41,14 @@ class ActionOutcome:
 class IKSolution(Protocol):
     """What :meth:`Robot.solve_ee` returns: joint targets ``q`` (8,) and the residual errors."""
 
-    q: np.ndarray
-    position_error: float
-    orientation_error: float
+    @property
+    def q(self) -> np.ndarray: ...
+
+    @property
+    def position_error(self) -> float: ...
+
+    @property
+    def orientation_error(self) -> float: ...
 
 
 @runtime_checkable

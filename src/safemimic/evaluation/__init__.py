@@ -1,0 +1,1 @@
+"""Evaluation (paper Sec. IV): binding parsed plans to tasks, the baselines, metrics and the benchmark."""

@@ -1,0 +1,214 @@
+"""The benchmark: tasks x methods x trials, with the paper's metrics, tables and accumulated-success plot.
+
+``run_benchmark`` writes ``DIR/results.json`` (per task and method: accumulated success per stage, final
+success, executed / unsafe actions, unsafe-action rate, interventions, exploration count, simulated robot
+time, wall time; and every trial), ``DIR/results.md`` (tables like the paper's) and ``DIR/success.png``
+(accumulated success per stage, one panel per task, like the paper's Fig. 4).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from safemimic.evaluation.binding import DEFAULT_CACHE, prepare_trial
+from safemimic.evaluation.methods import LABELS, METHODS, TrialResult, run_method
+from safemimic.exploration.config import ExplorationConfig
+from safemimic.exploration.risk import RiskModel
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    tasks: tuple[str, ...]
+    methods: tuple[str, ...] = METHODS
+    trials: int = 5  # the paper's five trials per task
+    seed: int = 0
+    out: Path = Path("runs/benchmark")
+    cache: Path = DEFAULT_CACHE
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+    styles: tuple[str, ...] = ("default",)
+    layouts: tuple[str | None, ...] = (None,)
+
+
+def aggregate(results: Sequence[TrialResult]) -> dict[str, Any]:
+    """Figures of one (task, method) cell over its trials."""
+    n = len(results)
+    stages = np.array([r.stage_success for r in results], dtype=float) if n else np.zeros((0, 0))
+    executed = sum(r.executed_actions for r in results)
+    unsafe = sum(r.unsafe_actions for r in results)
+    return {
+        "trials": n,
+        "stage_names": results[0].stage_names if n else [],
+        "accumulated_success": stages.mean(axis=0).tolist() if n else [],
+        "final_success": float(np.mean([r.final_success for r in results])) if n else 0.0,
+        "executed_actions": float(np.mean([r.executed_actions for r in results])) if n else 0.0,
+        "unsafe_actions": unsafe,
+        "unsafe_action_rate": unsafe / executed if executed else 0.0,
+        "interventions": sum(r.interventions for r in results),
+        "exploration_count": float(np.mean([r.explored_actions for r in results])) if n else 0.0,
+        "robot_time_s": float(np.mean([r.robot_time_s for r in results])) if n else 0.0,
+        "wall_time_s": float(np.mean([r.wall_time_s for r in results])) if n else 0.0,
+    }
+
+
+def run_benchmark(
+    config: BenchmarkConfig,
+    risk: RiskModel | None,
+    progress: Callable[[str], None] | None = None,
+    on_trial: Callable[[TrialResult], None] | None = None,
+) -> dict[str, Any]:
+    """Run every (task, method, trial); returns the results dict written to ``results.json``."""
+    t0 = time.perf_counter()
+    cells: dict[str, dict[str, list[TrialResult]]] = {}
+    for task in config.tasks:
+        for style in config.styles:
+            for layout in config.layouts:
+                key = (
+                    task if (style, layout) == ("default", None) else f"{task}[{style},{layout or 'default'}]"
+                )
+                for method in config.methods:
+                    for k in range(config.trials):
+                        seed = config.seed + k
+                        if progress is not None:
+                            progress(f"{key} {method} trial {k + 1}/{config.trials}")
+                        trial = prepare_trial(task, seed, style=style, layout=layout, cache=config.cache)
+                        result, _ = run_method(method, trial, risk, seed=seed, config=config.exploration)
+                        cells.setdefault(key, {}).setdefault(method, []).append(result)
+                        if on_trial is not None:
+                            on_trial(result)
+    out: dict[str, Any] = {
+        "config": {
+            "tasks": list(config.tasks),
+            "methods": list(config.methods),
+            "trials": config.trials,
+            "seed": config.seed,
+            "styles": list(config.styles),
+            "layouts": [x or "default" for x in config.layouts],
+        },
+        "wall_time_s": time.perf_counter() - t0,
+        "cells": {t: {m: aggregate(rs) for m, rs in ms.items()} for t, ms in cells.items()},
+        "trials": [r.to_dict() for ms in cells.values() for rs in ms.values() for r in rs],
+    }
+    out["overall"] = {m: overall(out["cells"], m) for m in config.methods}
+    return out
+
+
+def overall(cells: dict[str, dict[str, Any]], method: str) -> dict[str, float]:
+    rows = [c[method] for c in cells.values() if method in c]
+    if not rows:
+        return {}
+    unsafe = sum(r["unsafe_actions"] for r in rows)
+    executed = sum(r["executed_actions"] * r["trials"] for r in rows)
+    return {
+        "final_success": float(np.mean([r["final_success"] for r in rows])),
+        "unsafe_action_rate": unsafe / executed if executed else 0.0,
+        "interventions": float(sum(r["interventions"] for r in rows)),
+    }
+
+
+def write_outputs(results: dict[str, Any], out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    (out / "results.md").write_text(markdown(results))
+    plot_success(results, out / "success.png")
+
+
+def markdown(results: dict[str, Any]) -> str:
+    cells = results["cells"]
+    methods = results["config"]["methods"]
+    lines = [
+        "# SafeMimic benchmark",
+        "",
+        f"Trials per cell: {results['config']['trials']}, seed "
+        f"{results['config']['seed']}; wall time {results['wall_time_s'] / 60:.1f} min.",
+        "",
+    ]
+    lines += [
+        "## Final success (%)",
+        "",
+        "| task | " + " | ".join(LABELS[m] for m in methods) + " |",
+        "|---|" + "---|" * len(methods),
+    ]
+    for task, ms in cells.items():
+        lines.append(
+            f"| {task} | "
+            + " | ".join(f"{100 * ms[m]['final_success']:.0f}" if m in ms else "-" for m in methods)
+            + " |"
+        )
+    lines += [
+        "",
+        "## Safety",
+        "",
+        "| method | unsafe-action rate (%) | interventions | final success (%) |",
+        "|---|---|---|---|",
+    ]
+    for m in methods:
+        o = results["overall"].get(m, {})
+        if o:
+            rate, fin = 100 * o["unsafe_action_rate"], 100 * o["final_success"]
+            lines.append(f"| {LABELS[m]} | {rate:.1f} | {o['interventions']:.0f} | {fin:.0f} |")
+    lines += ["", "## Accumulated success per stage (%)", ""]
+    for task, ms in cells.items():
+        any_cell = next(iter(ms.values()))
+        lines += [
+            f"### {task}",
+            "",
+            "| method | " + " | ".join(any_cell["stage_names"]) + " |",
+            "|---|" + "---|" * len(any_cell["stage_names"]),
+        ]
+        for m in methods:
+            if m in ms:
+                lines.append(
+                    f"| {LABELS[m]} | "
+                    + " | ".join(f"{100 * v:.0f}" for v in ms[m]["accumulated_success"])
+                    + " |"
+                )
+        lines.append("")
+    lines += [
+        "## Effort",
+        "",
+        "| task | method | executed actions | exploration count | robot time (s) | wall time (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for task, ms in cells.items():
+        for m, c in ms.items():
+            lines.append(
+                f"| {task} | {LABELS[m]} | {c['executed_actions']:.1f} | {c['exploration_count']:.1f} | "
+                f"{c['robot_time_s']:.0f} | {c['wall_time_s']:.1f} |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def plot_success(results: dict[str, Any], path: Path) -> None:
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    cells = results["cells"]
+    n = max(len(cells), 1)
+    cols = min(4, n)
+    rows = (n + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    for ax, (task, ms) in zip(axes.flat, cells.items(), strict=False):
+        for m, c in ms.items():
+            ys = 100 * np.asarray(c["accumulated_success"])
+            ax.plot(range(1, len(ys) + 1), ys, marker="o", label=LABELS[m])
+        names = next(iter(ms.values()))["stage_names"]
+        ax.set_xticks(range(1, len(names) + 1), [s[:14] for s in names], rotation=40, ha="right", fontsize=7)
+        ax.set_ylim(-5, 105)
+        ax.set_title(task)
+        ax.set_ylabel("accumulated success (%)")
+    for ax in list(axes.flat)[len(cells) :]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(6, len(labels)), fontsize=8)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -1,0 +1,141 @@
+"""From a task and its human demonstration to what the explorer runs.
+
+``prepare_trial`` records (or loads from the cache) the task's human demonstration, parses and
+translates it (``safemimic.video``, ``safemimic.translation``), and binds each planned segment to:
+
+* its success check: the task's predicate for the segment with the same verb and objects (the
+  simulator stands in for the paper's VLM success detector; a planned segment that matches no task
+  segment gets a predicate that never holds, so a parsing error costs the trial, as it would);
+* for grasping segments, the target object as the robot's perception labels it, and the human's
+  approach direction (body frame of the human ~ base frame of the robot standing where the human stood).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from safemimic.exploration.explorer import GRASPING, SegmentGoal
+from safemimic.exploration.success import PredicateSuccess
+from safemimic.translation.plan import Plan
+from safemimic.world.robot.mujoco_robot import MujocoRobot
+
+DEFAULT_CACHE = Path(".cache") / "demos"
+
+
+@dataclass
+class Trial:
+    task: Any
+    robot: MujocoRobot
+    plan: Plan
+    goals: list[SegmentGoal]
+    success: PredicateSuccess
+    task_index: list[int]  # per planned segment: index of the matching task segment (-1: none)
+    warnings: list[str] = field(default_factory=list)
+
+
+def demo_path(task_name: str, seed: int, style: str, layout: str | None, cache: Path) -> Path:
+    return cache / f"{task_name}_s{seed}_{style}_{layout or 'default'}.h5"
+
+
+def load_or_record_demo(
+    task: Any, seed: int, style: str = "default", layout: str | None = None, cache: Path = DEFAULT_CACHE
+) -> Any:
+    """The human track of ``task`` (recorded with the demo generator on first use, then cached)."""
+    from safemimic.demos import record_demo  # noqa: PLC0415
+    from safemimic.video.track import HumanTrack  # noqa: PLC0415
+
+    path = demo_path(task.name, seed, style, layout, cache)
+    if path.exists():
+        try:
+            return HumanTrack.load(path)
+        except Exception:  # a stale or broken cache entry is re-recorded, not trusted
+            path.unlink()
+    track = record_demo(task, seed=seed, style=style)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    track.save(path)
+    return track
+
+
+def plan_from_track(track: Any) -> Plan:
+    from safemimic.translation.translate import translate  # noqa: PLC0415
+    from safemimic.video.parser import parse_track  # noqa: PLC0415
+
+    return translate(track, parse_track(track), source=str(track.metadata.get("task", "")))
+
+
+def _never() -> bool:
+    return False
+
+
+def bind(
+    plan: Plan, task: Any, robot: MujocoRobot
+) -> tuple[list[SegmentGoal], PredicateSuccess, list[int], list[str]]:
+    """SegmentGoals + success predicates for ``plan`` in ``task`` on ``robot`` (see module docstring)."""
+    task_segs = list(task.segments())
+    preds: dict[str, Any] = {}
+    goals: list[SegmentGoal] = []
+    index: list[int] = []
+    warnings: list[str] = []
+    cursor = 0
+    names = {o.name: o for o in task.scene_objects()} if hasattr(task, "scene_objects") else {}
+    for k, ps in enumerate(plan.segments):
+        verb, objects = ps.segment.label.verb, tuple(ps.segment.label.objects)
+        match = -1
+        for j in range(cursor, len(task_segs)):
+            if task_segs[j].verb == verb and tuple(task_segs[j].objects) == objects:
+                match = j
+                break
+        name = f"{k}:{ps.success.name}"
+        if match >= 0:
+            pred = task_segs[match].predicate
+            preds[name] = lambda p=pred: bool(p.check(robot))
+            cursor = match + 1
+        else:
+            warnings.append(f"planned segment {k} {ps.success.name} matches no segment of task {task.name}")
+            preds[name] = _never
+        index.append(match)
+        target, approach = -1, None
+        if ps.segment.type.value == GRASPING and objects:
+            obj = names.get(objects[0])
+            body_name = obj.body if obj is not None else objects[0]
+            part = getattr(obj, "part_geom", None) if obj is not None else None
+            try:
+                target = (
+                    int(robot.model.geom(part).bodyid[0]) if part else int(robot.model.body(body_name).id)
+                )
+            except KeyError:
+                warnings.append(f"grasp target {objects[0]!r} is not a body the robot can see")
+            if ps.human_grasp is not None:
+                approach = np.asarray(ps.human_grasp.approach_direction, dtype=np.float64)
+        goals.append(
+            SegmentGoal(
+                name=name,
+                kind=ps.segment.type.value,
+                actions=tuple(ps.actions),
+                target_body=target,
+                human_approach=approach,
+            )
+        )
+    return goals, PredicateSuccess(preds), index, warnings
+
+
+def prepare_trial(
+    task_name: str,
+    seed: int,
+    style: str = "default",
+    layout: str | None = None,
+    cache: Path = DEFAULT_CACHE,
+    robot_config: Any = None,
+) -> Trial:
+    from safemimic.tasks.registry import make_task  # noqa: PLC0415
+
+    task = make_task(task_name) if layout is None else make_task(task_name, layout=layout)
+    track = load_or_record_demo(task, seed, style, layout, cache)
+    plan = plan_from_track(track)
+    robot = task.make_robot(seed=seed, config=robot_config)
+    goals, success, index, warnings = bind(plan, task, robot)
+    return Trial(task, robot, plan, goals, success, index, warnings)
