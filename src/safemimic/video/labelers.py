@@ -1,0 +1,221 @@
+"""Segment labelling: the :class:`SegmentLabeler` protocol and the offline :class:`GeometricLabeler`.
+
+The parser cuts a track into :class:`SegmentCandidate` s (frame range, segment type, the object in the
+hand from the contact detector, contact events at the ends); a labeller names each candidate with a
+:class:`~safemimic.video.segment.Label`. The geometric labeller uses only the motion, contact and
+detections stored in the track (never the task's declared segments or the ground truth); the VLM
+labeller (:mod:`safemimic.video.vlm`) looks at keyframes instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from safemimic.video.features import (
+    TrackView,
+    box_distance,
+    detect_oscillation,
+    navigation_target,
+    nearest_object_to_wrist,
+    object_following_wrist,
+    receptacle_for,
+)
+from safemimic.video.segment import Label, SegmentType, Verb
+from safemimic.video.track import HumanTrack
+
+
+class LabelingError(RuntimeError):
+    """A segment that a labeller cannot name; the message says what is missing in the track."""
+
+
+@dataclass(frozen=True)
+class SegmentCandidate:
+    """A segment cut by the parser, before labelling.
+
+    Attributes:
+        type: navigation, grasping or manipulation.
+        start_frame, end_frame: half-open frame range ``[start, end)``.
+        held_object: index of the object in the hand (manipulation, navigate_with), or of the object
+            touched at the end of a grasping segment; None if the hand is empty.
+        starts_with_grasp: the hand closes on ``held_object`` at ``start_frame``.
+        ends_with_release: the hand lets go at ``end_frame``.
+        phase: the parser's cut reason (``navigation``, ``reach``, ``contact``, ``lift``, ``wipe``,
+            ``release``, ``articulated``); informative only.
+    """
+
+    type: SegmentType
+    start_frame: int
+    end_frame: int
+    held_object: int | None = None
+    starts_with_grasp: bool = False
+    ends_with_release: bool = False
+    phase: str = ""
+
+
+@dataclass(frozen=True)
+class ParseContext:
+    """What a labeller may look at: the track and the parser's per-frame masks.
+
+    Attributes:
+        track: the human track.
+        view: gap-filled, smoothed arrays (:class:`~safemimic.video.features.TrackView`).
+        moving: (T,) True on navigation frames.
+        in_contact: (T,) True on frames with hand-object contact (coarse-to-fine estimate).
+    """
+
+    track: HumanTrack
+    view: TrackView
+    moving: np.ndarray
+    in_contact: np.ndarray
+
+    def name(self, index: int) -> str:
+        return self.track.object_names[index]
+
+
+@runtime_checkable
+class SegmentLabeler(Protocol):
+    """Names one candidate segment. Implementations: :class:`GeometricLabeler`, ``VLMLabeler``."""
+
+    name: str
+
+    def label(self, context: ParseContext, candidate: SegmentCandidate) -> Label:
+        """The label of ``candidate``; its verb must be of ``candidate.type``. Raises on failure."""
+        ...
+
+
+@dataclass(frozen=True)
+class GeometricLabelerConfig:
+    """Thresholds of the geometric labeller. None of them is in the paper (which labels with a VLM).
+
+    Attributes:
+        facing_weight: m per rad of bearing added to the hip-object distance when ranking
+            navigation targets (an object straight ahead at 1 m beats one 45 deg aside at 0.7 m).
+        receptacle_penalty: m added to objects whose category is not a receptacle when choosing Y
+            in ``place X in Y``.
+        place_min_displacement: the held object must move this far (m) between grasp and release for
+            a grasp-to-release segment to be a place rather than a pick.
+        wipe_min_amplitude: hysteresis (m) of a wiping stroke turning point.
+        wipe_min_extrema: number of turning points that make a wipe.
+    """
+
+    facing_weight: float = 0.5
+    receptacle_penalty: float = 0.3
+    place_min_displacement: float = 0.10
+    wipe_min_amplitude: float = 0.04
+    wipe_min_extrema: int = 4
+
+
+class GeometricLabeler:
+    """Offline labeller from motion, contact and detections (the default).
+
+    Rules (W = world frame of the track):
+
+    * navigation: target = object the hip ends nearest to and facing (floor distance +
+      ``facing_weight`` * |bearing| at the last frame); with an object in the hand ->
+      ``navigate_with [held] to [target]``, else ``navigate_to [target]``.
+    * grasping: ``reach_for_and_grasp`` the object in contact at the end (the parser's contact
+      object, else the object nearest to the wrist at the last frame).
+    * manipulation, articulated held object: ``open`` if the part (handle) moves away from the
+      object's body (distance part-body grows), ``close`` if it moves toward it; without part
+      detections the wrist stands in for the part.
+    * manipulation, free held object: an oscillating wrist -> ``wipe [surface] with [held]`` where
+      the surface is the object nearest to the tool during the strokes; a segment that ends with the
+      release of an object that moved (or was already held when the segment began) ->
+      ``place [held] in [receptacle]`` (receptacle containing or nearest to the release point);
+      otherwise ``pick [held]``.
+    """
+
+    name = "geometric"
+
+    def __init__(self, config: GeometricLabelerConfig | None = None) -> None:
+        self.config = config or GeometricLabelerConfig()
+
+    def label(self, context: ParseContext, candidate: SegmentCandidate) -> Label:
+        if candidate.type is SegmentType.NAVIGATION:
+            return self._navigation(context, candidate)
+        if candidate.type is SegmentType.GRASPING:
+            return self._grasping(context, candidate)
+        return self._manipulation(context, candidate)
+
+    # -- navigation ---------------------------------------------------------------------------
+    def _navigation(self, ctx: ParseContext, c: SegmentCandidate) -> Label:
+        exclude = () if c.held_object is None else (c.held_object,)
+        last = min(c.end_frame, ctx.track.num_frames - 1)
+        tgt = navigation_target(ctx.track, ctx.view, last, exclude, self.config.facing_weight)
+        if tgt is None:
+            raise LabelingError(
+                f"navigation [{c.start_frame}, {c.end_frame}): no detected object to navigate to; "
+                "the track needs object detections"
+            )
+        if c.held_object is not None:
+            return Label(Verb.NAVIGATE_WITH, (ctx.name(c.held_object), ctx.name(tgt)))
+        return Label(Verb.NAVIGATE_TO, (ctx.name(tgt),))
+
+    # -- grasping -----------------------------------------------------------------------------
+    def _grasping(self, ctx: ParseContext, c: SegmentCandidate) -> Label:
+        obj = c.held_object
+        if obj is None:
+            last = min(c.end_frame, ctx.track.num_frames - 1)
+            obj = nearest_object_to_wrist(ctx.track, ctx.view, np.arange(max(0, last - 2), last + 1))
+        if obj is None:
+            raise LabelingError(
+                f"grasping [{c.start_frame}, {c.end_frame}): no detected object near the wrist"
+            )
+        return Label(Verb.REACH_FOR_AND_GRASP, (ctx.name(obj),))
+
+    # -- manipulation -------------------------------------------------------------------------
+    def _manipulation(self, ctx: ParseContext, c: SegmentCandidate) -> Label:
+        track, view, cfg = ctx.track, ctx.view, self.config
+        s, e = c.start_frame, min(c.end_frame, track.num_frames)
+        obj = c.held_object
+        if obj is None:
+            obj = object_following_wrist(track, view, s, e)
+        if obj is None:
+            raise LabelingError(f"manipulation [{s}, {e}): no detected object in the hand")
+        name = ctx.name(obj)
+        if bool(track.object_articulated[obj]):
+            return Label(self._open_or_close(ctx, obj, s, e), (name,))
+        osc = detect_oscillation(view.wrist[s:e], cfg.wipe_min_amplitude, cfg.wipe_min_extrema, offset=s)
+        if osc is not None:
+            surface = self._surface(ctx, obj, osc.start, osc.end)
+            if surface is not None:
+                return Label(Verb.WIPE, (ctx.name(surface), name))
+        moved = float(np.linalg.norm(view.positions[obj, e - 1, :2] - view.positions[obj, s, :2]))
+        if c.ends_with_release and (moved >= cfg.place_min_displacement or not c.starts_with_grasp):
+            after = np.arange(e - 1, min(track.num_frames, e + 5))
+            point = np.median(view.positions[obj, after], axis=0)
+            rec = receptacle_for(track, view, point, (obj,), int(after[-1]), cfg.receptacle_penalty)
+            if rec is not None:
+                return Label(Verb.PLACE, (name, ctx.name(rec)))
+        return Label(Verb.PICK, (name,))
+
+    def _open_or_close(self, ctx: ParseContext, obj: int, s: int, e: int) -> Verb:
+        view = ctx.view
+        body = view.positions[obj]
+        part = view.parts[obj]
+        if not np.all(np.isfinite(part[[s, e - 1]])):
+            part = view.wrist  # no part detections: the hand stands in for the handle
+        d0 = float(np.linalg.norm(part[s] - body[s]))
+        d1 = float(np.linalg.norm(part[e - 1] - body[e - 1]))
+        return Verb.OPEN if d1 >= d0 else Verb.CLOSE
+
+    def _surface(self, ctx: ParseContext, tool: int, s: int, e: int) -> int | None:
+        """Object nearest (box distance, median over the strokes) to the tool, excluding the tool."""
+        track, view = ctx.track, ctx.view
+        frames = np.arange(s, max(s + 1, e))
+        tool_pos = view.positions[tool, frames]
+        if not np.all(np.isfinite(tool_pos)):
+            tool_pos = view.wrist[frames]
+        d = np.stack(
+            [
+                box_distance(tool_pos[i], view.positions[:, f], track.object_extents)
+                for i, f in enumerate(frames)
+            ]
+        )
+        med = np.median(np.nan_to_num(d, nan=np.inf), axis=0)
+        med[tool] = np.inf
+        med[~view.detected] = np.inf
+        return int(np.argmin(med)) if np.isfinite(med).any() else None
