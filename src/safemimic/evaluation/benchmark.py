@@ -32,8 +32,7 @@ class BenchmarkConfig:
     out: Path = Path("runs/benchmark")
     cache: Path = DEFAULT_CACHE
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
-    styles: tuple[str, ...] = ("default",)
-    layouts: tuple[str | None, ...] = (None,)
+    variants: tuple[tuple[str, str | None], ...] = (("default", None),)  # (demonstrator style, layout)
 
 
 def aggregate(results: Sequence[TrialResult]) -> dict[str, Any]:

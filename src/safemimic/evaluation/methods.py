@@ -139,6 +139,7 @@ def run_method(
     seed: int = 0,
     config: ExplorationConfig | None = None,
     trace: Trace | None = None,
+    recorder: Any = None,
 ) -> tuple[TrialResult, Trace]:
     """Run ``method`` on a prepared ``trial`` (fresh robot) and score it with the human monitor."""
     if method not in METHODS:
@@ -153,7 +154,16 @@ def run_method(
         model = risk if method == "safemimic" else ZeroRisk()
         if method == "safemimic" and risk is None:
             raise ValueError("safemimic needs a safety model: train one with `safemimic train-sqf`")
-        ex = Explorer(trial.robot, model, trial.success, config, seed=seed, trace=trace, observer=monitor)
+        ex = Explorer(
+            trial.robot,
+            model,
+            trial.success,
+            config,
+            seed=seed,
+            trace=trace,
+            observer=monitor,
+            recorder=recorder,
+        )
         res = ex.run(trial.goals)
         interventions = monitor.unsafe
     elif method in ("direct_no_sqf", "direct_sqf"):
@@ -176,7 +186,7 @@ def run_method(
     else:
         from safemimic.evaluation.il import run_il  # noqa: PLC0415
 
-        res, interventions = run_il(method, trial, monitor, trace, seed)
+        res, interventions = run_il(method, trial, monitor, trace, seed, risk=risk)
     stages = task_stages(trial, res.segments)
     names = [s.label.text if hasattr(s, "label") else str(s) for s in trial.task.segments()]
     result = TrialResult(

@@ -1,0 +1,33 @@
+"""Where the safety Q-functions come from: a checkpoint path, or the default one shipped with the package."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+DEFAULT_CHECKPOINT = "sqf_default.pt"
+
+
+def default_checkpoint_path() -> Path:
+    """The shipped default checkpoint (see docs/safety.md for the command and seed that made it)."""
+    return Path(str(resources.files("safemimic.safety").joinpath("checkpoints", DEFAULT_CHECKPOINT)))
+
+
+def load_risk(path: str | Path | None = None, threads: int = 2) -> Any:
+    """A ``SafetyEnsemble`` (``.risks(obs, actions) -> (m, K)``) from ``path`` or the default checkpoint.
+
+    Raises ``CheckpointError`` (from ``safemimic.safety.checkpoint``) with what to do when missing/corrupt.
+    """
+    import torch  # noqa: PLC0415
+
+    from safemimic.safety.checkpoint import CheckpointError, load_checkpoint  # noqa: PLC0415
+
+    torch.set_num_threads(threads)
+    p = Path(path) if path is not None else default_checkpoint_path()
+    if not p.is_file():
+        raise CheckpointError(
+            f"no safety checkpoint at {p}: train one with `safemimic collect --out data.h5` then "
+            "`safemimic train-sqf --data data.h5 --out sqf.pt`, and pass --ckpt sqf.pt"
+        )
+    return load_checkpoint(p).ensemble
