@@ -12,6 +12,7 @@ translates it (``safemimic.video``, ``safemimic.translation``), and binds each p
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,7 +46,7 @@ def load_or_record_demo(
     task: Any, seed: int, style: str = "default", layout: str | None = None, cache: Path = DEFAULT_CACHE
 ) -> Any:
     """The human track of ``task`` (recorded with the demo generator on first use, then cached)."""
-    from safemimic.demos import record_demo  # noqa: PLC0415
+    from safemimic.demos.generator import DemoConfig, record_demo  # noqa: PLC0415
     from safemimic.video.track import HumanTrack  # noqa: PLC0415
 
     path = demo_path(task.name, seed, style, layout, cache)
@@ -54,7 +55,7 @@ def load_or_record_demo(
             return HumanTrack.load(path)
         except Exception:  # a stale or broken cache entry is re-recorded, not trusted
             path.unlink()
-    track = record_demo(task, seed=seed, style=style)
+    track = record_demo(task, seed=seed, config=DemoConfig(style=style))
     path.parent.mkdir(parents=True, exist_ok=True)
     track.save(path)
     return track
@@ -133,7 +134,11 @@ def prepare_trial(
 ) -> Trial:
     from safemimic.tasks.registry import make_task  # noqa: PLC0415
 
-    task = make_task(task_name) if layout is None else make_task(task_name, layout=layout)
+    task = make_task(task_name)
+    if layout is not None:
+        if not hasattr(task.config, "layout"):
+            raise ValueError(f"task {task_name!r} has no layouts")
+        task = make_task(task_name, dataclasses.replace(task.config, layout=layout))
     track = load_or_record_demo(task, seed, style, layout, cache)
     plan = plan_from_track(track)
     robot = task.make_robot(seed=seed, config=robot_config)

@@ -1,0 +1,70 @@
+"""``safemimic demo`` (``make demo``): the main job on the embedded default.
+
+Records the human demonstration of the default task with the simulated human, parses it, runs SafeMimic
+with the shipped safety checkpoint (or, if it is missing, makes a small one on the spot: a short
+collection in the training scenes and a few epochs), prints the report and writes a trace and a Rerun
+recording under ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = "SafeMimic end to end on the default task (parse the demo, adapt safely, report, write a Rerun file)."
+DEFAULT_TASK = "boxing"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", default=DEFAULT_TASK)
+    parser.add_argument("--seed", type=int, default=100, help="a seed not used while developing")
+    parser.add_argument("--out", type=Path, default=Path("runs/demo"))
+    parser.add_argument(
+        "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
+    )
+
+
+def ensure_checkpoint(ckpt: Path | None, out: Path) -> Path | None:
+    """The checkpoint to use: the given one, the shipped one, or a small one trained now."""
+    from safemimic.evaluation.risk_loader import default_checkpoint_path
+
+    if ckpt is not None:
+        return ckpt
+    if default_checkpoint_path().is_file():
+        return None
+    print("no shipped safety checkpoint: collecting a small dataset and training one now (a few minutes)")
+    from safemimic.safety.collect import collect
+    from safemimic.safety.train import TrainConfig, train_from_file
+
+    data = out / "sqf_small.h5"
+    path = out / "sqf_small.pt"
+    collect(data, num_pairs=3000, workers=1, seed=0)
+    train_from_file(data, path, TrainConfig(epochs=3, batch_size=64, seed=0))
+    return path
+
+
+def run(args: argparse.Namespace) -> int:
+    from safemimic.cli import run_task
+    from safemimic.tasks.registry import TASKS
+
+    if args.task not in TASKS:
+        print(f"safemimic demo: unknown task {args.task!r}; choose from {', '.join(TASKS)}", file=sys.stderr)
+        return 2
+    args.out.mkdir(parents=True, exist_ok=True)
+    ckpt = ensure_checkpoint(args.ckpt, args.out)
+    ns = argparse.Namespace(
+        task=args.task,
+        method="safemimic",
+        seed=args.seed,
+        style="default",
+        layout=None,
+        ckpt=ckpt,
+        trace=args.out / "trace.json",
+        rerun=args.out / "demo.rrd",
+        json=False,
+    )
+    code = run_task.run(ns)
+    if code == 0:
+        print(f"trace: {ns.trace}\nrerun recording: {ns.rerun} (open with `rerun {ns.rerun}`)")
+    return code

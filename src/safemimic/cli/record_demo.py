@@ -1,0 +1,65 @@
+"""``safemimic record-demo``: a simulated human performs a task; write the human track (HDF5)."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+HELP = "perform a task with a kinematic human and write a human track file (with ground-truth segments)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", required=True, help="task name (see `safemimic tasks`)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the tracker noise")
+    parser.add_argument("--out", required=True, help="output .h5 path")
+    parser.add_argument("--style", default="default", help="demonstrator: default, hasty_tall, slow_short")
+    parser.add_argument("--layout", default=None, help="shelving only: sink_shelf, bookshelf, side_shelf")
+    parser.add_argument(
+        "--keyframes", type=int, default=0, help="RGB keyframes to render (needs MUJOCO_GL=egl)"
+    )
+    parser.add_argument("--clean", action="store_true", help="no tracker noise")
+
+
+def run(args: argparse.Namespace) -> int:
+    from safemimic.demos.generator import DemoConfig, write_demo
+    from safemimic.tasks.base import STYLES
+    from safemimic.tasks.registry import TASKS, make_task
+    from safemimic.video.track import TrackNoise
+
+    if args.task not in TASKS:
+        print(
+            f"safemimic record-demo: unknown task {args.task!r}; valid tasks: {', '.join(TASKS)}",
+            file=sys.stderr,
+        )
+        return 2
+    if args.style not in STYLES:
+        print(
+            f"safemimic record-demo: unknown style {args.style!r}; valid styles: {', '.join(STYLES)}",
+            file=sys.stderr,
+        )
+        return 2
+    cls = TASKS[args.task]
+    config = cls.default_config()
+    if args.layout is not None:
+        if not hasattr(config, "layout"):
+            print(
+                f"safemimic record-demo: task {args.task!r} has no layouts (only shelving does)",
+                file=sys.stderr,
+            )
+            return 2
+        from safemimic.tasks.shelving import LAYOUTS
+
+        if args.layout not in LAYOUTS:
+            print(
+                f"safemimic record-demo: unknown layout {args.layout!r}; valid: {', '.join(LAYOUTS)}",
+                file=sys.stderr,
+            )
+            return 2
+        config = dataclasses.replace(config, layout=args.layout)
+    demo = DemoConfig(style=args.style, keyframes=args.keyframes)
+    if args.clean:
+        demo = dataclasses.replace(demo, noise=TrackNoise())
+    path = write_demo(make_task(args.task, config), args.out, seed=args.seed, config=demo)
+    print(f"wrote {path}")
+    return 0

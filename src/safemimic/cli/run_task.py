@@ -1,0 +1,80 @@
+"""``safemimic run``: SafeMimic (or a baseline) on one task, with a trace and optionally a Rerun file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+HELP = "Run SafeMimic (or a baseline) on one task: parse its demonstration, adapt, report."
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", required=True, help="task name (see `safemimic tasks`)")
+    parser.add_argument(
+        "--method", default="safemimic", help="safemimic | direct_no_sqf | direct_sqf | explore_no_sqf"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--style", default="default", help="demonstrator style")
+    parser.add_argument("--layout", default=None, help="environment layout (shelving)")
+    parser.add_argument(
+        "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
+    )
+    parser.add_argument("--trace", type=Path, default=None, help="write the exploration trace (JSON) here")
+    parser.add_argument("--rerun", type=Path, default=None, help="write a Rerun recording (.rrd) here")
+    parser.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def run(args: argparse.Namespace) -> int:
+    from safemimic.evaluation.binding import prepare_trial
+    from safemimic.evaluation.methods import METHODS, run_method
+    from safemimic.evaluation.risk_loader import load_risk
+    from safemimic.exploration.trace import Trace
+    from safemimic.safety.checkpoint import CheckpointError
+    from safemimic.tasks.registry import TASKS
+
+    if args.task not in TASKS:
+        print(f"safemimic run: unknown task {args.task!r}; choose from {', '.join(TASKS)}", file=sys.stderr)
+        return 2
+    if args.method not in METHODS:
+        print(
+            f"safemimic run: unknown method {args.method!r}; choose from {', '.join(METHODS)}",
+            file=sys.stderr,
+        )
+        return 2
+    risk = None
+    if args.method in ("safemimic", "direct_sqf", "il_all_safe", "il_successful"):
+        try:
+            risk = load_risk(args.ckpt)
+        except CheckpointError as exc:
+            print(f"safemimic run: {exc}", file=sys.stderr)
+            return 2
+    trial = prepare_trial(args.task, args.seed, style=args.style, layout=args.layout)
+    trace = Trace()
+    recorder = None
+    if args.rerun is not None:
+        from safemimic.exploration.rerun_recorder import RerunRecorder
+
+        recorder = RerunRecorder(args.rerun)
+    result, trace = run_method(args.method, trial, risk, seed=args.seed, trace=trace, recorder=recorder)
+    if recorder is not None:
+        recorder.close()
+    if args.trace is not None:
+        trace.save(args.trace)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(f"{args.task} / {args.method} / seed {args.seed}: final success {result.final_success}")
+        for name, ok in zip(result.stage_names, result.stage_success, strict=True):
+            print(f"  {'ok ' if ok else '-- '} {name}")
+        print(
+            f"  executed {result.executed_actions} actions, unsafe {result.unsafe_actions} "
+            f"({100 * result.unsafe_rate:.1f} %), explored {result.explored_actions}, "
+            f"robot time {result.robot_time_s:.0f} s, wall {result.wall_time_s:.0f} s"
+        )
+        for w in result.warnings:
+            print(f"  warning: {w}")
+        if result.stopped:
+            print(f"  stopped: {result.stopped}")
+    return 0

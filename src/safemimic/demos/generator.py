@@ -1,0 +1,213 @@
+"""Record a simulated human demonstration of a task as a human track file.
+
+:func:`record_demo` plays the task's human strategy (``task.human_strategy(style)``) with a
+:class:`~safemimic.demos.human.KinematicHuman` at 30 fps, reports every scene object as a detection
+(articulated ones with their moving handle), applies tracker noise (:class:`TrackNoise`), optionally
+renders RGB keyframes with ``mujoco.Renderer``, and attaches the ground-truth segments (verb, objects,
+frame range) for measuring the parser. Frame ``W`` of the track is the task's world frame, whose origin
+is the robot's start pose: the robot watches the demonstration from where it starts.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from safemimic.demos.human import KinematicHuman, wrist_from_hand
+from safemimic.tasks.base import STYLES, HumanStyle, Task
+from safemimic.tasks.registry import TASKS, make_task
+from safemimic.video.segment import Label, ParsedSegment
+from safemimic.video.track import HumanTrack, TrackNoise
+from safemimic.world.model import build_world
+
+log = logging.getLogger(__name__)
+
+# Mild tracker noise (HaMeR/SLAHMR-like jitter, a few dropouts, two distractor detections).
+DEFAULT_NOISE = TrackNoise(
+    hip_position_std=0.01,
+    hip_yaw_std=0.02,
+    wrist_position_std=0.008,
+    wrist_rotation_std=0.03,
+    detection_std=0.01,
+    dropout_rate=0.01,
+    detection_miss_rate=0.02,
+    contact_flicker_rate=0.01,
+    contact_noise_std=0.05,
+    num_distractors=2,
+)
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    style: str = "default"  # key of safemimic.tasks.base.STYLES
+    fps: float = 30.0
+    noise: TrackNoise = field(default_factory=lambda: DEFAULT_NOISE)
+    keyframes: int = 0  # RGB keyframes to render (0: none)
+    keyframe_size: tuple[int, int] = (240, 320)  # H, W
+    camera: tuple[float, float, float, float, float] = (
+        -0.3,
+        0.0,
+        1.3,
+        0.0,
+        -0.25,
+    )  # x, y, z, yaw, pitch (rad)
+
+
+def _scene_objects(
+    task: Task,
+) -> tuple[list, dict[str, np.ndarray], dict[str, np.ndarray], mujoco.MjModel, mujoco.MjData]:
+    scene = task.build_scene()
+    world = build_world(scene)
+    m = world.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    pos, part = {}, {}
+    for o in scene.objects:
+        pos[o.name] = d.xpos[m.body(o.body).id].copy()
+        if o.part_geom is not None:
+            part[o.name] = d.geom_xpos[m.geom(o.part_geom).id].copy()
+    return scene.objects, pos, part, m, d
+
+
+def record_demo(task: Task | str, seed: int = 0, config: DemoConfig | None = None) -> HumanTrack:
+    """A noisy human track of ``task`` by the demonstrator ``config.style`` (deterministic in ``seed``)."""
+    cfg = config or DemoConfig()
+    if isinstance(task, str):
+        task = make_task(task)
+    if cfg.style not in STYLES:
+        raise KeyError(f"unknown demonstrator style {cfg.style!r}; choose one of {list(STYLES)}")
+    style: HumanStyle = STYLES[cfg.style]
+    objects, pos, part, model, data = _scene_objects(task)
+    movable = {o.name: (part[o.name] if o.articulated else pos[o.name]) for o in objects}
+    start = task.build_scene().robot_start
+    human = KinematicHuman(start, movable, speed=style.speed, hip_height=style.hip_height, fps=cfg.fps)
+    steps = task.human_strategy(style)
+    frames = human.play(steps)
+    t = len(frames)
+    names = [o.name for o in objects]
+    hip = np.stack([f.hip for f in frames])
+    hand = np.stack([f.hand for f in frames])
+    contact = np.array([f.contact for f in frames])
+    contact_obj = np.array(
+        [names.index(f.held) if f.held in names and f.contact > 0.5 else -1 for f in frames], dtype=np.int32
+    )
+    opos = np.zeros((len(objects), t, 3))
+    ppos = np.full((len(objects), t, 3), np.nan)
+    for i, o in enumerate(objects):
+        if o.articulated:
+            opos[i] = pos[o.name]
+            ppos[i] = np.stack([f.objects[o.name] for f in frames])
+        else:
+            opos[i] = np.stack([f.objects[o.name] for f in frames])
+    segs = task.segments()
+    gt: list[ParsedSegment] = []
+    seg_of_frame = np.array([f.segment for f in frames])
+    for k, s in enumerate(segs):
+        idx = np.flatnonzero(seg_of_frame == k)
+        if idx.size == 0:
+            continue
+        start_f = int(idx[0])
+        later = np.flatnonzero(seg_of_frame > k)
+        end_f = int(later[0]) if later.size else t
+        held = Label(s.verb, s.objects).held
+        gt.append(
+            ParsedSegment(
+                type=s.type,
+                label=s.label,
+                start_frame=start_f,
+                end_frame=end_f,
+                source="ground_truth",
+                contact_object=held,
+            )
+        )
+    layout = getattr(task.config, "layout", "default")
+    meta: dict[str, str | int | float | bool] = {
+        "task": task.name,
+        "style": style.name,
+        "layout": str(layout),
+        "seed": int(seed),
+        "producer": "safemimic.demos",
+        "frame": "task world frame; origin = robot start pose (x forward, z up)",
+        "wrist_back_m": 0.08,
+        "hand_axes": "z approach, y finger closing (robot tool convention)",
+        "robot_start": json.dumps(list(start)),
+    }
+    kf = kfi = None
+    if cfg.keyframes > 0:
+        kf, kfi = _render_keyframes(model, data, objects, frames, cfg)
+    track = HumanTrack(
+        timestamps=np.arange(t) / cfg.fps,
+        hip=hip,
+        wrist=wrist_from_hand(hand),
+        contact=contact,
+        contact_object=contact_obj,
+        object_names=tuple(names),
+        object_categories=tuple(o.category for o in objects),
+        object_articulated=np.array([o.articulated for o in objects]),
+        object_positions=opos,
+        object_part_positions=ppos,
+        object_extents=np.array([o.extents for o in objects], dtype=np.float64),
+        keyframes=kf,
+        keyframe_indices=kfi,
+        fps=cfg.fps,
+        metadata=meta,
+        ground_truth=tuple(gt),
+    )
+    return cfg.noise.apply(track, seed)
+
+
+def _render_keyframes(
+    model: mujoco.MjModel, data: mujoco.MjData, objects: list, frames: list, cfg: DemoConfig
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """RGB images of the scene (free objects where the human moved them) at evenly spaced frames."""
+    h, w = cfg.keyframe_size
+    try:
+        renderer = mujoco.Renderer(model, height=h, width=w)
+    except Exception as exc:  # noqa: BLE001 - no GL context: keyframes are optional
+        log.warning("RGB keyframes skipped: mujoco.Renderer unavailable (%s); set MUJOCO_GL=egl", exc)
+        return None, None
+    x, y, z, yaw, pitch = cfg.camera
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance = 2.5
+    cam.azimuth = float(np.degrees(yaw))
+    cam.elevation = float(np.degrees(pitch))
+    cam.lookat[:] = [x + 2.5 * np.cos(yaw), y + 2.5 * np.sin(yaw), z - 2.5 * np.sin(-pitch)]
+    idx = np.linspace(0, len(frames) - 1, cfg.keyframes).round().astype(np.int64)
+    idx = np.unique(idx)
+    images = []
+    free = {
+        o.name: m_adr
+        for o in objects
+        if not o.articulated
+        for m_adr in [_free_qpos(model, o.body)]
+        if m_adr is not None
+    }
+    for i in idx:
+        for name, adr in free.items():
+            data.qpos[adr : adr + 3] = frames[i].objects[name]
+        mujoco.mj_forward(model, data)
+        renderer.update_scene(data, camera=cam)
+        images.append(renderer.render().copy())
+    renderer.close()
+    return np.stack(images).astype(np.uint8), idx
+
+
+def _free_qpos(model: mujoco.MjModel, body: str) -> int | None:
+    b = model.body(body)
+    if b.jntnum[0] == 0 or model.jnt_type[b.jntadr[0]] != mujoco.mjtJoint.mjJNT_FREE:
+        return None
+    return int(model.jnt_qposadr[b.jntadr[0]])
+
+
+def write_demo(task: Task | str, path: str | Path, seed: int = 0, config: DemoConfig | None = None) -> Path:
+    """Record and save a demonstration (HDF5); returns the path."""
+    return record_demo(task, seed, config).save(path)
+
+
+__all__ = ["DEFAULT_NOISE", "TASKS", "DemoConfig", "record_demo", "write_demo"]

@@ -1,0 +1,26 @@
+"""The task registry: a plain dict from task name to task class (paper Sec. IV, seven tasks)."""
+
+from __future__ import annotations
+
+from safemimic.tasks.base import Task
+from safemimic.tasks.boxing import Boxing
+from safemimic.tasks.erase_whiteboard import EraseWhiteboard
+from safemimic.tasks.fill_pot import FillPot
+from safemimic.tasks.load_oven import LoadOven
+from safemimic.tasks.refrigerating import Refrigerating
+from safemimic.tasks.shelving import Shelving
+from safemimic.tasks.store_in_drawer import StoreInDrawer
+
+TASKS: dict[str, type[Task]] = {
+    cls.name: cls
+    for cls in (Boxing, Shelving, StoreInDrawer, EraseWhiteboard, Refrigerating, FillPot, LoadOven)
+}
+
+
+def make_task(name: str, config: object = None) -> Task:
+    """A task by name (default config unless given); unknown names raise ``KeyError`` listing valid ones."""
+    try:
+        cls = TASKS[name]
+    except KeyError:
+        raise KeyError(f"unknown task {name!r}; valid tasks: {', '.join(TASKS)}") from None
+    return cls(config)
