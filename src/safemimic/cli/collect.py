@@ -1,0 +1,99 @@
+"""``safemimic collect``: safety data in the randomized training scenes (or, with ``--task-scenes``,
+evaluation transitions in the task scenes)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+HELP = (
+    "Collect labelled (point cloud, proprioception, action, failure labels) pairs for the safety "
+    "Q-functions in domain-randomized training scenes. Resumes an interrupted --out file."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from safemimic.safety.collect import DEFAULT_FAMILIES, DEFAULT_PAIRS
+
+    parser.add_argument("--out", required=True, type=Path, help="HDF5 dataset to create or resume")
+    parser.add_argument(
+        "--pairs",
+        type=int,
+        default=DEFAULT_PAIRS,
+        help=f"target number of pairs in the file (default {DEFAULT_PAIRS}, the paper's count)",
+    )
+    parser.add_argument("--workers", type=int, default=2, help="1: in-process; >= 2: local Ray (default 2)")
+    parser.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")
+    parser.add_argument("--ray-address", default=None, help="join this Ray cluster instead of a local one")
+    parser.add_argument(
+        "--families",
+        nargs="+",
+        default=list(DEFAULT_FAMILIES),
+        help=f"scene families, round robin (default: {' '.join(DEFAULT_FAMILIES)})",
+    )
+    parser.add_argument(
+        "--task-scenes",
+        action="store_true",
+        help="instead: record evaluation transitions in the task scenes (never for training)",
+    )
+    parser.add_argument("--pairs-per-task", type=int, default=200, help="with --task-scenes (default 200)")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _fail(msg: str) -> int:
+    print(f"safemimic collect: {msg}", file=sys.stderr)
+    return 2
+
+
+def _task_factories() -> dict:
+    """Scene factories of the registered tasks (imported only here, only for --task-scenes)."""
+    import importlib
+
+    try:
+        registry = importlib.import_module("safemimic.tasks.registry")
+    except ModuleNotFoundError as exc:
+        raise ValueError("--task-scenes needs safemimic.tasks.registry, which this version lacks") from exc
+    factories = getattr(registry, "scene_factories", None)
+    if factories is None:
+        raise ValueError("safemimic.tasks.registry has no scene_factories(); cannot build the task scenes")
+    return dict(factories())
+
+
+def run(args: argparse.Namespace) -> int:
+    from safemimic.safety.collect import collect, collect_task_transitions
+    from safemimic.safety.dataset import SafetyDatasetError
+
+    if args.pairs < 1:
+        return _fail(f"--pairs must be >= 1, got {args.pairs}")
+    if args.workers < 1:
+        return _fail(f"--workers must be >= 1, got {args.workers}")
+    if args.out.exists() and args.out.is_dir():
+        return _fail(f"--out {args.out} is a directory; give a .h5 file path")
+    try:
+        if args.task_scenes:
+            if args.pairs_per_task < 1:
+                return _fail(f"--pairs-per-task must be >= 1, got {args.pairs_per_task}")
+            summary = collect_task_transitions(
+                _task_factories(), args.out, args.pairs_per_task, seed=args.seed
+            )
+        else:
+            summary = collect(
+                args.out,
+                num_pairs=args.pairs,
+                workers=args.workers,
+                seed=args.seed,
+                ray_address=args.ray_address,
+                families=args.families,
+                progress=not args.quiet,
+            )
+    except (ValueError, SafetyDatasetError) as exc:
+        return _fail(str(exc))
+    print(
+        f"{summary.path}: {summary.num_pairs} pairs in {summary.num_episodes} episodes "
+        f"({summary.new_pairs} new, {summary.skipped_episodes} episodes resumed) in {summary.seconds:.1f} s "
+        f"= {summary.pairs_per_second:.1f} pairs/s"
+    )
+    print(f"positive rates: {summary.rates_line()}")
+    print("goal reached: " + " ".join(f"{k}={v:.2f}" for k, v in summary.goal_rate.items()))
+    return 0

@@ -1,0 +1,73 @@
+"""Training scenes: build and reset for several seeds, randomization changes the parameters, and the
+collection never imports the evaluation tasks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from safemimic.safety.training_scenes import FAMILIES, make_scene
+from safemimic.world.robot.training_sim import TrainingSim
+
+SRC = Path(__file__).resolve().parents[2] / "src" / "safemimic"
+
+
+@pytest.mark.parametrize("family", sorted(FAMILIES))
+def test_scenes_build_reset_and_randomize(family: str) -> None:
+    params = []
+    for seed in range(3):
+        scene = make_scene(family)
+        sim = TrainingSim(scene, seed=seed)
+        obs = sim.reset(seed)
+        assert obs.points.shape == (1024, 3)
+        assert np.all(np.isfinite(obs.points))
+        assert scene.params["family"] == family
+        json.dumps(scene.params)  # JSON-serialisable (stored per episode)
+        assert scene.layout is not None
+        assert not scene.goal_reached(sim.model, sim.data, sim.holding)  # nothing achieved at reset
+        params.append(json.dumps(scene.params, sort_keys=True))
+    assert len(set(params)) == 3, "different seeds must give different scenes"
+    again = make_scene(family)
+    TrainingSim(again, seed=0)
+    assert json.dumps(again.params, sort_keys=True) == params[0], "the same seed must give the same scene"
+
+
+def test_unknown_family_is_refused() -> None:
+    with pytest.raises(ValueError, match="unknown scene family"):
+        make_scene("kitchen")
+
+
+def test_collection_never_imports_task_scenes() -> None:
+    """Running episodes loads no evaluation task module beyond what ``import safemimic`` itself loads
+    (the package registers its gym environments, which may load the task registry: not collection's
+    doing), and the training worlds hold only training-scene bodies."""
+    code = (
+        "import sys\n"
+        "import safemimic\n"
+        "base = {m for m in sys.modules if m.startswith('safemimic.tasks')}\n"
+        "from safemimic.safety.collect import CollectConfig, run_episode\n"
+        "cfg = CollectConfig(max_states={'articulated': 1, 'pick_place': 1, 'navigation': 1})\n"
+        "for fam in ('articulated', 'pick_place', 'navigation'):\n"
+        "    run_episode(fam, 1, cfg)\n"
+        "import safemimic.cli.collect, safemimic.safety.planner, safemimic.safety.training_scenes\n"
+        "now = {m for m in sys.modules if m.startswith('safemimic.tasks')}\n"
+        "print(','.join(sorted(now - base)))\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert out.stdout.strip() == "", f"collection imported task modules: {out.stdout.strip()}"
+    for path in [
+        *(SRC / "safety" / "training_scenes").glob("*.py"),
+        SRC / "safety" / "collect.py",
+        SRC / "safety" / "planner.py",
+    ]:
+        text = path.read_text()
+        assert "safemimic.tasks" not in text.replace("never imports ``safemimic.tasks``", "").replace(
+            "(``safemimic.tasks``)", ""
+        ), f"{path.name} mentions safemimic.tasks"
