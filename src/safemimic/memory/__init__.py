@@ -1,0 +1,50 @@
+"""Policy memory (paper Sec. III-C): learn successful grasps and action sequences from exploration, and
+bias later exploration with them (Algorithm 1's pi_mem). See ``docs/memory.md``."""
+
+from safemimic.memory.augment import AugmentConfig, Transform, augment
+from safemimic.memory.dataset import (
+    MemoryRecord,
+    SegmentStartRecorder,
+    extract_segments,
+    load_records,
+    records_from_trace,
+    save_records,
+    segment_text,
+    segment_texts,
+)
+from safemimic.memory.model import HashEncoder, MemoryConfig, MemoryNet, MiniLMEncoder, TextEmbedder
+from safemimic.memory.policy import PolicyMemory, UnknownSegmentError, apply_memory
+from safemimic.memory.train import (
+    MemoryCheckpointError,
+    MemoryTrainConfig,
+    load_memory,
+    save_memory,
+    train_memory,
+)
+
+__all__ = [
+    "AugmentConfig",
+    "HashEncoder",
+    "MemoryCheckpointError",
+    "MemoryConfig",
+    "MemoryNet",
+    "MemoryRecord",
+    "MemoryTrainConfig",
+    "MiniLMEncoder",
+    "PolicyMemory",
+    "SegmentStartRecorder",
+    "TextEmbedder",
+    "Transform",
+    "UnknownSegmentError",
+    "apply_memory",
+    "augment",
+    "extract_segments",
+    "load_memory",
+    "load_records",
+    "records_from_trace",
+    "save_memory",
+    "save_records",
+    "segment_text",
+    "segment_texts",
+    "train_memory",
+]

@@ -1,0 +1,498 @@
+"""Paper Q3 / Fig. 7: does the policy memory reduce exploration in later attempts?
+
+1. **Initial runs** (:func:`collect_records`): SafeMimic on each task, a :class:`SegmentStartRecorder`
+   capturing the observation at every segment start; the successful target segments become records.
+2. **Training** (:func:`train_from_records`): the memory on those records (with augmentation).
+3. **Evaluation** (:func:`evaluate`): per task and trial, a random perturbation (object position, if
+   the task config has the field, and the robot's start pose: small base offset and yaw, so the robot
+   sees the scene from another viewpoint after the navigation segments); SafeMimic is run on the same
+   perturbed set-up without and with the memory, and the exploratory actions (forward actions tried by
+   ``safe_explore``, as ``ExplorationResult.explored_actions``) are counted in each target's scope.
+
+Targets (the paper's): the pick grasps of boxing, shelving and refrigerating, the opening (handle) grasps
+of refrigerating and store_in_drawer, and the full drawer-opening trajectory of store_in_drawer. A grasp
+target's count is the exploration of the segments its grasp leads (from the grasp up to the next
+navigate_to or grasping segment), where a wrong grasp costs exploration; a trajectory target's count is
+the exploration of that segment.
+
+The pipeline is reached through a :class:`Backend` (``prepare`` / ``verbs`` / ``run``): :class:`SimBackend`
+uses ``safemimic.evaluation``; tests use a toy backend.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from safemimic.exploration.config import ExplorationConfig
+from safemimic.exploration.explorer import GRASPING
+from safemimic.exploration.grasp_modes import GraspModeSampler
+from safemimic.exploration.trace import Trace
+from safemimic.memory.dataset import MemoryRecord, SegmentStartRecorder, records_from_trace, segment_texts
+from safemimic.memory.model import MemoryConfig, TextEmbedder, TextEncoder
+from safemimic.memory.policy import PolicyMemory, apply_memory
+from safemimic.memory.train import MemoryTrainConfig, save_memory, train_memory
+
+GRASP_TARGET, TRAJECTORY_TARGET = "grasp", "trajectory"
+_SCOPE_ENDS = ("reach_for_and_grasp", "navigate_to")  # verbs that end a grasp's scope
+
+
+@dataclass(frozen=True)
+class Target:
+    """A learned segment: ``learn="grasp"``: the grasp right before the first ``verb`` segment of the task;
+    ``learn="trajectory"``: the first ``verb`` segment itself (its whole action sequence)."""
+
+    task: str
+    label: str
+    verb: str
+    learn: str
+
+
+Q3_TARGETS: tuple[Target, ...] = (
+    Target("boxing", "boxing\npick", "pick", GRASP_TARGET),
+    Target("shelving", "shelving\npick", "pick", GRASP_TARGET),
+    Target("refrigerating", "refrigerating\npick", "pick", GRASP_TARGET),
+    Target("refrigerating", "refrigerating\nopen", "open", GRASP_TARGET),
+    Target("store_in_drawer", "store_in_drawer\nopen", "open", GRASP_TARGET),
+    Target("store_in_drawer", "store_in_drawer\nopen trajectory", "open", TRAJECTORY_TARGET),
+)
+
+# Config field holding the position (world x, y) of the object to pick, per task (randomized if present).
+OBJECT_FIELDS: dict[str, str] = {
+    "boxing": "package_xy",
+    "shelving": "item_xy",
+    "refrigerating": "item_xy",
+    "store_in_drawer": "item_xy",
+}
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """World-frame changes of one evaluation trial."""
+
+    base: tuple[float, float, float] = (0.0, 0.0, 0.0)  # robot start offset: dx, dy (m), dyaw (rad)
+    object_xy: tuple[float, float] = (0.0, 0.0)  # offset of the object to pick, m
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    targets: tuple[Target, ...] = Q3_TARGETS
+    initial_trials: int = 1  # SafeMimic runs per task whose successes train the memory
+    eval_trials: int = 3  # paper: three evaluation trials per task
+    seed: int = 0  # initial run k uses seed + k
+    eval_seed: int = 100  # evaluation trial k uses eval_seed + k (perturbation and explorer seed)
+    max_base_offset: float = 0.1  # m (uniform in x and y)
+    max_base_yaw: float = 0.15  # rad
+    max_object_offset: float = 0.03  # m; the object must stay reachable on its table
+    sigma: float = 0.05  # std around the memory's predicted sequence (paper's exploration sigma)
+    snap_grasps: bool = True  # the memory picks the closest grasp of the grasp generator (Alg. 1's G.pop)
+    model: MemoryConfig = field(default_factory=MemoryConfig)
+    train: MemoryTrainConfig = field(default_factory=MemoryTrainConfig)
+    exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
+
+    @property
+    def tasks(self) -> list[str]:
+        return list(dict.fromkeys(t.task for t in self.targets))
+
+    def perturbation(self, seed: int) -> Perturbation:
+        rng = np.random.default_rng(seed)
+        b, y, o = self.max_base_offset, self.max_base_yaw, self.max_object_offset
+        return Perturbation(
+            base=(float(rng.uniform(-b, b)), float(rng.uniform(-b, b)), float(rng.uniform(-y, y))),
+            object_xy=(float(rng.uniform(-o, o)), float(rng.uniform(-o, o))),
+        )
+
+
+class Backend(Protocol):
+    """How the experiment reaches the pipeline. A trial has ``goals`` (list of SegmentGoal, assignable),
+    and ``robot`` (with ``observe()``)."""
+
+    def prepare(self, task: str, seed: int, perturbation: Perturbation | None) -> Any: ...
+
+    def verbs(self, trial: Any) -> list[str]:
+        """Each planned segment's verb (e.g. ``reach_for_and_grasp``), in the order of ``trial.goals``."""
+        ...
+
+    def run(self, trial: Any, seed: int, recorder: Any) -> tuple[Any, Trace]:
+        """Run SafeMimic; returns (a result with ``final_success``, the trace)."""
+        ...
+
+
+# -- counting -------------------------------------------------------------------------------------------
+
+
+def exploration_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]:
+    """Forward actions executed by ``safe_explore`` per segment (their sum is the run's
+    ``explored_actions``): forward ``action`` executions after a ``candidates`` event of the segment and
+    before the next ``grasp_mode`` / ``segment`` event (grasp executions and inverses do not count)."""
+    events = trace.events if isinstance(trace, Trace) else trace["events"]
+    out: dict[int, int] = {}
+    exploring = False
+    for ev in events:
+        typ = ev.get("type")
+        if typ == "candidates":
+            exploring = True
+        elif typ in ("grasp_mode", "segment"):
+            exploring = False
+        elif typ == "execute" and exploring and ev.get("kind") == "action" and not ev.get("inverse"):
+            s = int(ev["segment"])
+            out[s] = out.get(s, 0) + 1
+    return out
+
+
+def target_segments(target: Target, verbs: Sequence[str], kinds: Sequence[str]) -> tuple[int, list[int]]:
+    """(the learned segment's index, the indices whose exploration is counted) for ``target``.
+
+    Raises:
+        ValueError: the plan has no such segment (a parsing error or a task without it)."""
+    try:
+        v = verbs.index(target.verb)
+    except ValueError:
+        raise ValueError(
+            f"{target.task}: the plan has no {target.verb!r} segment (verbs: {list(verbs)})"
+        ) from None
+    if target.learn == TRAJECTORY_TARGET:
+        return v, [v]
+    g = next((j for j in range(v - 1, -1, -1) if kinds[j] == GRASPING), -1)
+    if g < 0:
+        raise ValueError(f"{target.task}: no grasping segment before the {target.verb!r} segment")
+    scope = [g]
+    for j in range(g + 1, len(verbs)):
+        if kinds[j] == GRASPING or verbs[j] in _SCOPE_ENDS:
+            break
+        scope.append(j)
+    return g, scope
+
+
+def _kinds(trial: Any) -> list[str]:
+    return [g.kind for g in trial.goals]
+
+
+def _texts(task: str, trial: Any) -> list[str]:
+    return segment_texts(task, [g.name for g in trial.goals])
+
+
+# -- phases ---------------------------------------------------------------------------------------------
+
+
+def collect_records(
+    config: ExperimentConfig,
+    backend: Backend,
+    out: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[list[MemoryRecord], list[dict[str, Any]]]:
+    """Initial SafeMimic runs; returns the target records of their successes and a summary per run.
+    Traces are written to ``out/initial/`` if ``out`` is given."""
+    records: list[MemoryRecord] = []
+    runs: list[dict[str, Any]] = []
+    for task in config.tasks:
+        targets = [t for t in config.targets if t.task == task]
+        for k in range(config.initial_trials):
+            seed = config.seed + k
+            if progress is not None:
+                progress(f"initial {task} seed {seed}")
+            trial = backend.prepare(task, seed, None)
+            recorder = SegmentStartRecorder()
+            trial.goals = recorder.wrap_goals(trial.goals)
+            result, trace = backend.run(trial, seed, recorder)
+            verbs, kinds, texts = backend.verbs(trial), _kinds(trial), _texts(task, trial)
+            wanted, errors = [], []
+            for t in targets:
+                try:
+                    wanted.append(target_segments(t, verbs, kinds)[0])
+                except ValueError as exc:
+                    errors.append(str(exc))
+            new = records_from_trace(
+                trace, recorder.observations, texts, segments=wanted, kinds=kinds, source=f"{task}/seed{seed}"
+            )
+            records += new
+            runs.append(
+                {
+                    "task": task,
+                    "seed": seed,
+                    "final_success": bool(getattr(result, "final_success", False)),
+                    "records": [r.text for r in new],
+                    "errors": errors,
+                }
+            )
+            if out is not None:
+                (out / "initial").mkdir(parents=True, exist_ok=True)
+                trace.save(out / "initial" / f"{task}_s{seed}.json")
+    return records, runs
+
+
+def train_from_records(
+    records: Sequence[MemoryRecord],
+    encoder: TextEncoder,
+    path: Path,
+    config: ExperimentConfig,
+    progress: bool = True,
+) -> PolicyMemory:
+    """Train on ``records``, save the checkpoint to ``path`` and load it back as a :class:`PolicyMemory`."""
+    embedder = TextEmbedder(encoder)
+    net, history = train_memory(records, embedder, config.model, config.train, progress=progress)
+    texts = {r.text: r.kind for r in records}
+    save_memory(
+        path,
+        net,
+        texts,
+        embedder,
+        config.train,
+        metadata={"records": len(records), "final_loss": history[-1]["loss"] if history else None},
+    )
+    return PolicyMemory.load(path, seed=config.train.seed)
+
+
+def evaluate(
+    config: ExperimentConfig,
+    backend: Backend,
+    memory: PolicyMemory | None,
+    out: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Per task, trial and condition (without / with memory): the exploration of each target."""
+    rows: list[dict[str, Any]] = []
+    snap = GraspModeSampler() if config.snap_grasps else None
+    for task in config.tasks:
+        targets = [t for t in config.targets if t.task == task]
+        for k in range(config.eval_trials):
+            seed = config.eval_seed + k
+            pert = config.perturbation(seed)
+            for use in (False, True):
+                if progress is not None:
+                    progress(
+                        f"eval {task} trial {k + 1}/{config.eval_trials} "
+                        f"{'with' if use else 'without'} memory"
+                    )
+                trial = backend.prepare(task, seed, pert)
+                verbs, kinds = backend.verbs(trial), _kinds(trial)
+                scopes: dict[str, tuple[int, list[int]]] = {}
+                for t in targets:
+                    try:
+                        scopes[t.label] = target_segments(t, verbs, kinds)
+                    except ValueError:
+                        continue
+                learned = sorted({s[0] for s in scopes.values()})
+                if use:
+                    trial.goals = apply_memory(
+                        trial.goals,
+                        memory,
+                        trial.robot.observe,
+                        texts=_texts(task, trial),
+                        sigma=config.sigma,
+                        snap_to=snap,
+                        only=learned,
+                    )
+                hooked = [
+                    i for i, g in enumerate(trial.goals) if g.sampler is not None or g.grasp_prior is not None
+                ]
+                result, trace = backend.run(trial, seed, None)
+                counts = exploration_by_segment(trace)
+                if out is not None:
+                    (out / "eval").mkdir(parents=True, exist_ok=True)
+                    trace.save(out / "eval" / f"{task}_s{seed}_{'memory' if use else 'human'}.json")
+                for t in targets:
+                    if t.label not in scopes:
+                        rows.append(
+                            {
+                                "task": task,
+                                "target": t.label,
+                                "seed": seed,
+                                "memory": use,
+                                "error": "no segment",
+                            }
+                        )
+                        continue
+                    idx, scope = scopes[t.label]
+                    rows.append(
+                        {
+                            "task": task,
+                            "target": t.label,
+                            "learn": t.learn,
+                            "seed": seed,
+                            "memory": use,
+                            "memory_used": idx in hooked,
+                            "explored": int(sum(counts.get(j, 0) for j in scope)),
+                            "explored_total": int(sum(counts.values())),
+                            "final_success": bool(getattr(result, "final_success", False)),
+                            "perturbation": asdict(pert),
+                            "object_moved": bool(getattr(trial, "object_moved", False)),
+                        }
+                    )
+    return rows
+
+
+def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict[str, Any]:
+    """Per target: mean / std of the exploration without and with memory, reduction, success rates."""
+    out: dict[str, Any] = {}
+    for t in targets:
+        cell: dict[str, Any] = {"task": t.task, "learn": t.learn}
+        for use, key in ((False, "without"), (True, "with")):
+            rs = [r for r in rows if r["target"] == t.label and r["memory"] == use and "explored" in r]
+            vals = [r["explored"] for r in rs]
+            cell[key] = {
+                "trials": len(rs),
+                "explored": vals,
+                "mean": float(np.mean(vals)) if vals else None,
+                "std": float(np.std(vals)) if vals else None,
+                "final_success": float(np.mean([r["final_success"] for r in rs])) if rs else None,
+                "memory_used": int(sum(r.get("memory_used", False) for r in rs)),
+            }
+        a, b = cell["without"]["mean"], cell["with"]["mean"]
+        cell["reduction"] = (1.0 - b / a) if a and b is not None else None
+        out[t.label.replace("\n", " ")] = cell
+    return out
+
+
+def plot(summary: dict[str, Any], path: Path) -> Path:
+    """Grouped bars like the paper's Fig. 7: explored actions without (left) and with (right) memory."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    labels = list(summary)
+    x = np.arange(len(labels))
+    w = 0.38
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.5 * len(labels)), 3.6))
+    for off, key, colour, name in (
+        (-w / 2, "without", "#9e9e9e", "without memory"),
+        (w / 2, "with", "#2e7d32", "with memory"),
+    ):
+        means = [summary[k][key]["mean"] or 0.0 for k in labels]
+        stds = [summary[k][key]["std"] or 0.0 for k in labels]
+        ax.bar(x + off, means, w, yerr=stds, color=colour, label=name, capsize=3)
+        for i, k in enumerate(labels):
+            vals = summary[k][key]["explored"]
+            ax.scatter(np.full(len(vals), x[i] + off), vals, s=10, color="k", zorder=3)
+    for i, k in enumerate(labels):
+        r = summary[k]["reduction"]
+        if r is not None:
+            top = max(summary[k]["without"]["mean"] or 0.0, summary[k]["with"]["mean"] or 0.0)
+            ax.text(x[i], top * 1.05 + 0.5, f"{-100 * r:+.0f}%", ha="center", fontsize=8)
+    ax.set_xticks(x)
+    ax.set_xticklabels([k.replace(" ", "\n", 1) for k in labels], fontsize=8)
+    ax.set_ylabel("explored actions")
+    ax.set_title("Exploration with and without policy memory")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=150)
+    plt.close(fig)
+    return path
+
+
+def write_results(
+    out: Path,
+    config: ExperimentConfig,
+    rows: list[dict[str, Any]],
+    initial: list[dict[str, Any]] | None = None,
+) -> dict[str, Any]:
+    summary = summarize(rows, config.targets)
+    results = {
+        "config": {
+            "targets": [asdict(t) for t in config.targets],
+            "initial_trials": config.initial_trials,
+            "eval_trials": config.eval_trials,
+            "seed": config.seed,
+            "eval_seed": config.eval_seed,
+            "max_base_offset": config.max_base_offset,
+            "max_base_yaw": config.max_base_yaw,
+            "max_object_offset": config.max_object_offset,
+        },
+        "initial_runs": initial or [],
+        "summary": summary,
+        "trials": rows,
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    plot(summary, out / "fig7_memory.png")
+    return results
+
+
+def run_experiment(
+    config: ExperimentConfig,
+    backend: Backend,
+    encoder: TextEncoder,
+    out: Path,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """All three phases; writes ``out/records.npz``, ``out/memory.pt``, ``out/results.json`` and
+    ``out/fig7_memory.png``."""
+    from safemimic.memory.dataset import save_records  # noqa: PLC0415
+
+    t0 = time.perf_counter()
+    records, initial = collect_records(config, backend, out, progress)
+    if not records:
+        raise RuntimeError(
+            "no target segment succeeded in the initial runs, so there is nothing to learn; run more initial "
+            "trials (--initial-trials) or check the tasks with `safemimic run`"
+        )
+    save_records(out / "records.npz", records)
+    memory = train_from_records(records, encoder, out / "memory.pt", config, progress=progress is not None)
+    rows = evaluate(config, backend, memory, out, progress)
+    results = write_results(out, config, rows, initial)
+    results["wall_time_s"] = time.perf_counter() - t0
+    (out / "results.json").write_text(json.dumps(results, indent=2))
+    return results
+
+
+# -- the simulator backend ------------------------------------------------------------------------------
+
+
+class SimBackend:
+    """``safemimic.evaluation``: ``prepare_trial`` + ``run_method("safemimic", ...)``.
+
+    A perturbation rebuilds the task with the object moved (``OBJECT_FIELDS``; tasks without the field
+    keep it, and the trial's ``object_moved`` says so) and the robot's start pose offset, and binds the
+    original plan (the human demonstration is not re-recorded: the robot faces a changed scene with the
+    human's plan, as in the paper)."""
+
+    def __init__(
+        self, risk: Any, exploration: ExplorationConfig | None = None, cache: Path | None = None
+    ) -> None:
+        self.risk = risk
+        self.exploration = exploration
+        self.cache = cache
+
+    def prepare(self, task: str, seed: int, perturbation: Perturbation | None) -> Any:
+        from safemimic.evaluation.binding import DEFAULT_CACHE, Trial, bind, prepare_trial  # noqa: PLC0415
+
+        trial = prepare_trial(task, seed, cache=self.cache or DEFAULT_CACHE)
+        trial.object_moved = False  # type: ignore[attr-defined]
+        if perturbation is None:
+            return trial
+        t = trial.task
+        moved = False
+        fld = OBJECT_FIELDS.get(task)
+        if fld is not None and hasattr(t.config, fld):
+            x, y = getattr(t.config, fld)
+            dx, dy = perturbation.object_xy
+            t = type(t)(replace(t.config, **{fld: (x + dx, y + dy)}))
+            moved = True
+        robot = t.make_robot(seed=seed)
+        scene = robot.world.scene
+        sx, sy, syaw = scene.robot_start
+        bx, by, byaw = perturbation.base
+        scene.robot_start = (sx + bx, sy + by, syaw + byaw)
+        t.reset(robot, seed)
+        goals, success, index, warnings = bind(trial.plan, t, robot)
+        new = Trial(t, robot, trial.plan, goals, success, index, trial.warnings + warnings)
+        new.object_moved = moved  # type: ignore[attr-defined]
+        return new
+
+    def verbs(self, trial: Any) -> list[str]:
+        return [str(ps.segment.label.verb.value) for ps in trial.plan.segments]
+
+    def run(self, trial: Any, seed: int, recorder: Any) -> tuple[Any, Trace]:
+        from safemimic.evaluation.methods import run_method  # noqa: PLC0415
+
+        return run_method(
+            "safemimic", trial, self.risk, seed=seed, config=self.exploration, recorder=recorder
+        )

@@ -1,0 +1,99 @@
+"""The Q3 harness end to end on a toy backend: initial runs -> records -> memory -> evaluation -> figure."""
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
+from safemimic.memory.augment import AugmentConfig
+from safemimic.memory.experiment import ExperimentConfig, Perturbation, Target, run_experiment
+from safemimic.memory.model import HashEncoder, MemoryConfig
+from safemimic.memory.train import MemoryTrainConfig
+from safemimic.world.action import Action
+from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
+
+
+@dataclass
+class ToyTrial:
+    robot: ToyRobot
+    goals: list[SegmentGoal]
+    success: PredicateSuccess
+    perturbation: Perturbation | None = None
+
+
+@dataclass
+class ToyResult:
+    final_success: bool
+    explored_actions: int
+
+
+@dataclass
+class ToyBackend:
+    """Grasp modes 0 and 1 move freely but never lift (the goal needs mode 2): without memory the
+    explorer spends its budget on modes 0 and 1 first."""
+
+    config: ExplorationConfig = field(
+        default_factory=lambda: ExplorationConfig(num_samples=3, max_actions_per_mode=8)
+    )
+    runs: list[tuple[str, int, bool]] = field(default_factory=list)
+
+    def prepare(self, task: str, seed: int, perturbation: Perturbation | None) -> ToyTrial:
+        robot = ToyRobot()
+        goal = PredicateSuccess(
+            {
+                "0:reach_for_and_grasp(x)": lambda: robot.held_mode >= 0,
+                "1:pick(x)": lambda: robot.held_mode == 2 and robot.pos[2] > 0.05,
+            }
+        )
+        goals = [
+            SegmentGoal("0:reach_for_and_grasp(x)", "grasping", target_body=7),
+            SegmentGoal(
+                "1:pick(x)", "manipulation", actions=tuple(Action.ee([0, 0, 0.03]) for _ in range(3))
+            ),
+        ]
+        return ToyTrial(robot, goals, goal, perturbation)
+
+    def verbs(self, trial: Any) -> list[str]:
+        return ["reach_for_and_grasp", "pick"]
+
+    def run(self, trial: Any, seed: int, recorder: Any) -> tuple[ToyResult, Trace]:
+        trace = Trace()
+        ex = Explorer(
+            trial.robot,
+            ToyRisk(trial.robot),
+            trial.success,
+            self.config,
+            seed=seed,
+            trace=trace,
+            recorder=recorder,
+        )
+        ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+        res = ex.run(trial.goals)
+        self.runs.append(("run", seed, trial.goals[0].grasp_prior is not None))
+        return ToyResult(res.success, res.explored_actions), trace
+
+
+def test_experiment_harness_on_a_toy(tmp_path: Path) -> None:
+    cfg = ExperimentConfig(
+        targets=(Target("toy", "toy\npick", "pick", "grasp"),),
+        initial_trials=1,
+        eval_trials=2,
+        snap_grasps=False,
+        model=MemoryConfig(num_points=8, point_widths=(16, 32), text_width=16, head_widths=(64,), horizon=4),
+        train=MemoryTrainConfig(steps=150, lr=3e-3, batch_size=2, augment=AugmentConfig(0.0, 0.0, 0.0)),
+    )
+    backend = ToyBackend()
+    results = run_experiment(cfg, backend, HashEncoder(), tmp_path)
+    for f in ("records.npz", "memory.pt", "results.json", "fig7_memory.png", "initial/toy_s0.json"):
+        assert (tmp_path / f).is_file(), f
+    assert results["initial_runs"][0]["records"] == ["toy: reach_for_and_grasp(x)"]
+    cell = results["summary"]["toy pick"]
+    assert cell["without"]["trials"] == 2 and cell["with"]["memory_used"] == 2
+    assert cell["with"]["final_success"] == 1.0
+    assert cell["with"]["mean"] < cell["without"]["mean"]  # the learned grasp (mode 2) is tried first
+    assert cell["reduction"] > 0.5
+    assert json.loads((tmp_path / "results.json").read_text())["summary"] == results["summary"]
+    assert np.isfinite(cell["without"]["std"])
