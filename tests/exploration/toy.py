@@ -32,7 +32,7 @@ class ToyRobot:
     joints: np.ndarray = field(default_factory=lambda: np.zeros(8))
     collisions: int = 0
 
-    def observe(self) -> Observation:
+    def observe(self, dense: bool = False) -> Observation:
         pts = np.zeros((8, 3), dtype=np.float32)
         seg = np.full(8, 7, dtype=np.int32)
         ee = np.r_[self.pos, 1.0, 0.0, 0.0, 0.0]

@@ -256,8 +256,8 @@ def select_pairs(
                 j += 1
             phase_end[e] = j
     g_all = np.arange(state_row.shape[0])
-    in_phase_state = (phase_start[state_ep] >= 0) & (g_all >= phase_start[state_ep]) & (
-        g_all <= phase_end[state_ep]
+    in_phase_state = (
+        (phase_start[state_ep] >= 0) & (g_all >= phase_start[state_ep]) & (g_all <= phase_end[state_ep])
     )
 
     stats: dict[str, Any] = {
@@ -332,9 +332,7 @@ def _batch(
     return pts, mask, proprio
 
 
-def fit(
-    ds: SafetyDataset, selection: ILSelection, config: ILTrainConfig
-) -> tuple[BCRNN, list[float]]:
+def fit(ds: SafetyDataset, selection: ILSelection, config: ILTrainConfig) -> tuple[BCRNN, list[float]]:
     """Train a fresh :class:`BCRNN` on ``selection``; returns it (eval mode) and the mean loss per epoch."""
     torch.manual_seed(config.seed)
     gen = torch.Generator().manual_seed(config.seed)
@@ -524,7 +522,7 @@ def load_policies(
 
 
 def il_segment_type(goal: SegmentGoal) -> str | None:
-    """"place" / "open" / "close" for a manipulation goal with that verb (name ``k:verb(objects)``),
+    """ "place" / "open" / "close" for a manipulation goal with that verb (name ``k:verb(objects)``),
     None for every segment that is given (navigation, grasping, pick, wipe)."""
     if goal.kind != MANIPULATION:
         return None

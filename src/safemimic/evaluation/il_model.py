@@ -198,8 +198,11 @@ def clip_to_limits(v: np.ndarray) -> np.ndarray:
     """(10,) float64 copy of ``v`` with each motion part scaled back inside the per-action limits
     (a hair inside, so that ``Action.validate`` never trips on rounding)."""
     v = np.array(v, dtype=np.float64)
-    for sl, lim in ((slice(0, 3), MAX_EE_TRANSLATION), (slice(3, 6), MAX_EE_ROTATION),
-                    (slice(6, 8), MAX_BASE_TRANSLATION)):
+    for sl, lim in (
+        (slice(0, 3), MAX_EE_TRANSLATION),
+        (slice(3, 6), MAX_EE_ROTATION),
+        (slice(6, 8), MAX_BASE_TRANSLATION),
+    ):
         n = float(np.linalg.norm(v[sl]))
         if n > lim:
             v[sl] *= (lim - 1e-6) / n

@@ -17,3 +17,19 @@ class ExplorationConfig:
     # checking after every action (as the text describes) stops as soon as the goal is reached.
     pregrasp_distance: float = 0.12  # m the gripper stands back along its approach before grasping
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
+    # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
+    # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
+    grasp_base_offsets: tuple[tuple[float, float], ...] = (
+        (-0.1, 0.0),
+        (0.0, 0.1),
+        (0.0, -0.1),
+        (-0.1, 0.1),
+        (-0.1, -0.1),
+        (0.1, 0.0),
+        (-0.2, 0.0),
+        (0.0, 0.2),
+        (0.0, -0.2),
+        (-0.2, 0.1),
+        (-0.2, -0.1),
+        (-0.1, 0.2),
+    )

@@ -300,7 +300,7 @@ class Explorer:
 
     # -- grasping -------------------------------------------------------------------------------------
     def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
-        obs = self.robot.observe()
+        obs = self.robot.observe(dense=True)
         modes = self.grasp_sampler.modes(
             obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes
         )
@@ -309,6 +309,26 @@ class Explorer:
             if prior is not None:
                 modes = [prior] + modes
         return modes
+
+    def _reach_grasp(self, g: GraspCandidate) -> tuple[Any, np.ndarray | None, np.ndarray]:
+        """IK for the pre-grasp of ``g``, moving the base a little if the arm alone cannot reach it.
+
+        Returns (IK solution or None, base twist to execute first or None, grasp pose (7,) in the base
+        frame after that base motion). Base offsets are tried nearest first (mobile manipulation: the
+        robot steps back or sideways to fit a grasp mode, as a person would)."""
+        d = self.config.pregrasp_distance
+        sol = self.robot.solve_ee(g.pregrasp(d), num_seeds=12)
+        if sol is not None:
+            return sol, None, g.pose
+        for off in self.config.grasp_base_offsets:
+            dx, dy = off
+            moved = g.pose.copy()
+            moved[:2] = moved[:2] - np.array([dx, dy])  # the grasp seen from the shifted base (no yaw)
+            cand = GraspCandidate(moved, g.score)
+            sol = self.robot.solve_ee(cand.pregrasp(d), num_seeds=8)
+            if sol is not None:
+                return sol, np.array([dx, dy, 0.0]), moved
+        return None, None, g.pose
 
     def _execute_grasp(self, g: GraspCandidate, mode: int) -> bool:
         d = self.config.pregrasp_distance
@@ -323,10 +343,19 @@ class Explorer:
         obs = self.robot.observe()
         if obs.gripper_opening < 0.08:
             self._do_action(Action.open_gripper(), count=False)
-        sol = self.robot.solve_ee(g.pregrasp(d))
+        sol, base_move, pose = self._reach_grasp(g)
         if sol is None:
             ev["result"] = "unreachable"
             return False
+        if base_move is not None:
+            step = Action.base(*base_move)
+            risk = float(np.max(self.risk.risks(self.robot.observe(), step.vector[None])))
+            if risk > self.config.epsilon:
+                ev["result"] = f"base repositioning predicted unsafe (Q_safe {risk:.2f})"
+                return False
+            self._do_action(step, risk, count=False)
+            ev["base_move"] = base_move.tolist()
+        g = GraspCandidate(pose, g.score)
         self._do_joints(sol.q)
         approach = Action.ee(g.approach * d)
         risk = float(np.max(self.risk.risks(self.robot.observe(), approach.vector[None])))
@@ -339,13 +368,19 @@ class Explorer:
         ev["result"] = "holding" if ok else "missed"
         return ok
 
-    def _next_grasp(self, ctx: _GraspContext) -> bool:
+    def _next_grasp(self, ctx: _GraspContext, seg: SegmentGoal) -> bool:
+        """Execute the next untried grasp mode of ``ctx``; on a second visit the modes are re-detected
+        from a fresh observation (the object may have moved) and matched to the planned ones by approach."""
         while ctx.modes:
-            g = ctx.modes.pop(0)
+            planned = ctx.modes.pop(0)
             mode = ctx.tried
             ctx.tried += 1
+            g = planned
             if mode > 0:
                 self.grasp_switches += 1
+                fresh = self._grasp_modes(seg)
+                if fresh:
+                    g = max(fresh, key=lambda c: float(c.approach @ planned.approach))
             if self._execute_grasp(g, mode):
                 return True
             self._unwind(ctx.mark)
@@ -367,7 +402,7 @@ class Explorer:
                 self._segment_actions = 0
                 if seg.kind == GRASPING:
                     ctx = _GraspContext(index=i, modes=self._grasp_modes(seg), mark=len(self.stack))
-                    if not self._next_grasp(ctx):
+                    if not self._next_grasp(ctx, seg):
                         stopped = f"no grasp mode of {seg.name} worked"
                         break
                     grasp = ctx
@@ -396,7 +431,7 @@ class Explorer:
                     self._unwind(grasp.mark)
                     for k in range(grasp.index, n):
                         done[k] = False
-                    if not self._next_grasp(grasp):
+                    if not self._next_grasp(grasp, segments[grasp.index]):
                         stopped = f"no grasp mode of {segments[grasp.index].name} worked"
                         break
                     done[grasp.index] = True

@@ -77,10 +77,13 @@ class GraspModeSampler:
     def candidates(self, obs: Observation, target_body: int) -> list[GraspCandidate]:
         """All collision-free candidates for the object ``target_body`` seen in ``obs``."""
         c = self.config
-        if obs.segmentation is None:
+        if obs.raw_points is not None and obs.raw_segmentation is not None:
+            pts, seg = obs.raw_points.astype(np.float64), obs.raw_segmentation
+        elif obs.segmentation is not None:
+            n_valid = max(obs.points_valid, 0)
+            pts, seg = obs.points[:n_valid].astype(np.float64), obs.segmentation[:n_valid]
+        else:
             raise ValueError("grasp sampling needs an object mask: this observation has no segmentation")
-        n_valid = max(obs.points_valid, 0)
-        pts, seg = obs.points[:n_valid].astype(np.float64), obs.segmentation[:n_valid]
         obj = pts[seg == target_body]
         if obj.shape[0] < 3:
             return []

@@ -32,6 +32,8 @@ class Observation:
         time: simulated seconds since reset.
         segmentation: (N,) body id of each point, standing in for an object segmenter; used only to crop
             an object's points for grasp detection (networks never see it). None on a robot without one.
+        raw_points, raw_segmentation: the full-resolution cropped cloud and its labels, for grasp
+            detection on small objects (FPS keeps few points on them). None if not available.
     """
 
     points: np.ndarray
@@ -44,6 +46,8 @@ class Observation:
     base_pose: np.ndarray
     time: float
     segmentation: np.ndarray | None = None  # (N,) int32 body id per point (-1 unknown); perception only
+    raw_points: np.ndarray | None = None  # (P, 3) all cropped depth hits before downsampling (grasping)
+    raw_segmentation: np.ndarray | None = None  # (P,) body id per raw point
 
     def ft_one_hot(self) -> np.ndarray:
         """(6,) float32 one-hot of ``ft_bin``."""

@@ -32,7 +32,7 @@ HOME_RIGHT = (0.25, 0.6227, 1.0573, 1.5696, 2.0383, 0.8870, 0.9315, 1.0590)
 # y = 0.28 m, so it never meets the furniture the right arm works at (found by a random search for the
 # smallest forward extent without contacts).
 TUCK_LEFT = (-1.0618, 0.8913, 3.7289, 1.2108, -0.7193, -0.8211, 0.6882)
-HEAD_TILT = -0.55  # rad, looks down at table height in front of the robot
+HEAD_TILT = -0.8  # rad, looks down at the manipulation area (21-71 deg below the horizon)
 
 
 @dataclass(frozen=True)
@@ -143,9 +143,10 @@ class MujocoRobot:
         self.time_in_actions = 0.0
         return self.observe()
 
-    def observe(self) -> Observation:
+    def observe(self, dense: bool = False) -> Observation:
+        """Sense. ``dense``: also a 4x denser depth grid in ``raw_points`` (for grasp detection)."""
         m, d = self.model, self.data
-        cloud = self.camera.capture(m, d, self.world.scene.workspace, self._rng)
+        cloud = self.camera.capture(m, d, self.world.scene.workspace, self._rng, dense=dense)
         return Observation(
             points=cloud.points,
             points_valid=cloud.valid,
@@ -157,6 +158,8 @@ class MujocoRobot:
             base_pose=d.qpos[self._base_q].copy(),
             time=float(d.time),
             segmentation=cloud.bodies,
+            raw_points=cloud.raw_points,
+            raw_segmentation=cloud.raw_bodies,
         )
 
     def ee_pose(self) -> np.ndarray:

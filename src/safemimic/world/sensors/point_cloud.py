@@ -9,6 +9,7 @@ sampling (``fpsample``, a compiled FPS; numpy FPS would cost ~20x more).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import fpsample
@@ -40,10 +41,36 @@ class PointCloud:
     points: np.ndarray
     valid: int
     bodies: np.ndarray
+    raw_points: np.ndarray | None = None  # (P, 3) every cropped ray hit before downsampling
+    raw_bodies: np.ndarray | None = None  # (P,)
+
+
+@dataclass
+class _RayGrid:
+    """Unit ray directions (R, 3) in the camera frame (looking along -z) and their result buffers."""
+
+    dirs: np.ndarray
+    cos: np.ndarray  # (R,) depth = range * cos
+    geomid: np.ndarray
+    dist: np.ndarray
+
+    @classmethod
+    def make(cls, width: int, height: int, hfov: float, vfov: float) -> _RayGrid:
+        u = np.tan(hfov / 2) * np.linspace(-1, 1, width)
+        v = np.tan(vfov / 2) * np.linspace(1, -1, height)
+        uu, vv = np.meshgrid(u, v)
+        dirs = np.stack([uu, vv, -np.ones_like(uu)], axis=-1).reshape(-1, 3)
+        dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        n = dirs.shape[0]
+        return cls(dirs, -dirs[:, 2], np.zeros(n, dtype=np.int32), np.zeros(n, dtype=np.float64))
 
 
 class DepthCamera:
-    """Casts rays from the head camera; ``capture`` returns the cropped, FPS-downsampled cloud."""
+    """Casts rays from the head camera; ``capture`` returns the cropped, FPS-downsampled cloud.
+
+    ``capture(dense=True)`` casts a 4x denser grid (the real camera's full resolution is 10x the default
+    grid) for grasp detection on small objects; the networks' cloud uses the default grid.
+    """
 
     def __init__(self, model: mujoco.MjModel, config: PointCloudConfig | None = None) -> None:
         self.config = c = config or PointCloudConfig()
@@ -52,27 +79,22 @@ class DepthCamera:
         self.max_depth = c.max_depth if c.max_depth is not None else fig.camera_depth_range[1]
         self.cam_id = model.camera("head_camera").id
         hfov, vfov = np.deg2rad(fig.camera_fov_deg[0]), np.deg2rad(fig.camera_fov_deg[1])
-        u = np.tan(hfov / 2) * np.linspace(-1, 1, c.width)
-        v = np.tan(vfov / 2) * np.linspace(1, -1, c.height)
-        uu, vv = np.meshgrid(u, v)
-        dirs = np.stack([uu, vv, -np.ones_like(uu)], axis=-1).reshape(-1, 3)  # camera frame, looks along -z
-        self._dirs_cam = dirs / np.linalg.norm(dirs, axis=1, keepdims=True)  # (R, 3)
-        self._cos = -self._dirs_cam[:, 2]  # depth = range * cos
-        self._cutoff = float(self.max_depth / self._cos.min())
+        self._grid = _RayGrid.make(c.width, c.height, hfov, vfov)
+        self._dense = _RayGrid.make(2 * c.width, 2 * c.height, hfov, vfov)
+        self._cutoff = float(self.max_depth / self._grid.cos.min())
         self._geomgroup = np.ones(6, dtype=np.uint8)
         self._geomgroup[ROBOT_GROUP] = 0
-        n = self._dirs_cam.shape[0]
-        self._geomid = np.zeros(n, dtype=np.int32)
-        self._dist = np.zeros(n, dtype=np.float64)
         self._body_of_geom = model.geom_bodyid.astype(np.int32)
         self._base_x = model.joint("base_x").qposadr[0]
         self._base_y = model.joint("base_y").qposadr[0]
         self._base_yaw = model.joint("base_yaw").qposadr[0]
 
-    def _cast(self, model: mujoco.MjModel, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
-        """Cast all rays; fills ``_geomid``/``_dist``; returns camera position (3,) and world dirs (R, 3)."""
+    def _cast(
+        self, model: mujoco.MjModel, data: mujoco.MjData, grid: _RayGrid
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Cast all rays of ``grid`` (fills its buffers); camera position (3,) and world dirs (R, 3)."""
         pos = data.cam_xpos[self.cam_id].copy()
-        dirs = self._dirs_cam @ data.cam_xmat[self.cam_id].reshape(3, 3).T
+        dirs = grid.dirs @ data.cam_xmat[self.cam_id].reshape(3, 3).T
         mujoco.mj_multiRay(
             model,
             data,
@@ -81,8 +103,8 @@ class DepthCamera:
             self._geomgroup,
             1,
             -1,
-            self._geomid,
-            self._dist,
+            grid.geomid,
+            grid.dist,
             None,
             dirs.shape[0],
             self._cutoff,
@@ -95,19 +117,21 @@ class DepthCamera:
         data: mujoco.MjData,
         workspace: tuple[tuple[float, float, float], tuple[float, float, float]],
         rng: np.random.Generator | None = None,
+        dense: bool = False,
     ) -> PointCloud:
         """Point cloud (N, 3) in the base frame, cropped to ``workspace`` (lo, hi) in the base frame."""
         c = self.config
-        pos, dirs = self._cast(model, data)
-        hit = self._geomid >= 0
-        depth = self._dist * self._cos  # (R,) distance along the optical axis
+        grid = self._dense if dense else self._grid
+        pos, dirs = self._cast(model, data, grid)
+        hit = grid.geomid >= 0
+        depth = grid.dist * grid.cos  # (R,) distance along the optical axis
         if c.depth_noise_std > 0.0:
             if rng is None:
                 raise ValueError("depth noise needs an rng: pass rng=np.random.default_rng(seed)")
             depth = depth + rng.normal(0.0, 1.0, depth.shape) * c.depth_noise_std * depth**2
         keep = hit & (depth >= self.min_depth) & (depth <= self.max_depth)
-        body = np.where(self._geomid >= 0, self._body_of_geom[np.maximum(self._geomid, 0)], -1)[keep]
-        rng_dist = depth[keep] / self._cos[keep]
+        body = np.where(hit, self._body_of_geom[np.maximum(grid.geomid, 0)], -1)[keep]
+        rng_dist = depth[keep] / grid.cos[keep]
         world = pos + dirs[keep] * rng_dist[:, None]  # (P, 3)
         x, y, yaw = data.qpos[self._base_x], data.qpos[self._base_y], data.qpos[self._base_yaw]
         cy, sy = np.cos(yaw), np.sin(yaw)
@@ -117,7 +141,8 @@ class DepthCamera:
         )
         lo, hi = np.asarray(workspace[0]), np.asarray(workspace[1])
         inside = np.all((base >= lo) & (base <= hi), axis=1)
-        return downsample(base[inside], c.num_points, rng, body[inside])
+        cloud = downsample(base[inside], c.num_points, rng, body[inside])
+        return dataclasses.replace(cloud, raw_points=base[inside].astype(np.float32), raw_bodies=body[inside])
 
 
 def downsample(
