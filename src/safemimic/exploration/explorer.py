@@ -379,8 +379,12 @@ class Explorer:
             if mode > 0:
                 self.grasp_switches += 1
                 fresh = self._grasp_modes(seg)
-                if fresh:
-                    g = max(fresh, key=lambda c: float(c.approach @ planned.approach))
+                if fresh:  # the fresh candidate nearest the planned mode (position / 5 cm + approach angle)
+                    g = min(
+                        fresh,
+                        key=lambda c: float(np.linalg.norm(c.pose[:3] - planned.pose[:3])) / 0.05
+                        + float(np.arccos(np.clip(c.approach @ planned.approach, -1.0, 1.0))) / (np.pi / 4),
+                    )
             if self._execute_grasp(g, mode):
                 return True
             self._unwind(ctx.mark)

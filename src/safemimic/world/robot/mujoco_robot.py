@@ -77,8 +77,8 @@ class MujocoRobot:
         self.config = c = config or RobotConfig()
         if c.world.arm != "right":
             raise NotImplementedError(
-                "MujocoRobot drives the right arm (HOME_RIGHT / TUCK_LEFT postures); a left-arm mode needs its "
-                "own postures"
+                "MujocoRobot drives the right arm (HOME_RIGHT / TUCK_LEFT postures); a left-arm mode "
+                "needs its own postures"
             )
         self.world: WorldModel = build_world(scene, c.world, seed=seed)
         self.model = self.world.model
