@@ -24,7 +24,7 @@ from safemimic.world.action import (
 )
 from safemimic.world.observation import PROPRIO_DIM, Observation
 from safemimic.world.robot.mujoco_robot import MujocoRobot
-from safemimic.world.scenes import Scene, TabletopScene
+from safemimic.world.scenes import Scene, TabletopScene  # noqa: F401
 
 SCENES: dict[str, type[Scene]] = {"tabletop": TabletopScene}
 
@@ -70,12 +70,11 @@ class WorldEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             from safemimic.tasks.registry import make_task  # noqa: PLC0415 - tasks are optional
 
             self.task = make_task(task)
-            scene_obj: Scene = self.task.make_scene()
+            self.robot = self.task.make_robot(seed=0)
         else:
             if scene not in SCENES:
                 raise ValueError(f"unknown scene {scene!r}; choose one of {sorted(SCENES)}")
-            scene_obj = SCENES[scene]()
-        self.robot = MujocoRobot(scene_obj)
+            self.robot = MujocoRobot(SCENES[scene]())
         n = self.robot.config.camera.num_points
         self.observation_space = gym.spaces.Dict(  # type: ignore[assignment]
             {
@@ -95,7 +94,12 @@ class WorldEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
-        obs = self.robot.reset(seed=int(self.np_random.integers(2**31)))
+        s = int(self.np_random.integers(2**31))
+        if self.task is not None:
+            self.task.reset(self.robot, s)
+            obs = self.robot.observe()
+        else:
+            obs = self.robot.reset(seed=s)
         self._segment = 0
         return self._obs(obs), {"segment": 0}
 
@@ -104,8 +108,8 @@ class WorldEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         safety = self.robot.last_safety
         reward, terminated = 0.0, False
         if self.task is not None:
-            segs = self.task.segments
-            if self._segment < len(segs) and segs[self._segment].success(self.robot):
+            segs = self.task.segments()
+            if self._segment < len(segs) and segs[self._segment].predicate.check(self.robot):
                 self._segment += 1
                 reward = 1.0
             terminated = self._segment >= len(segs)
