@@ -69,6 +69,15 @@ class PlannerConfig:
     # (Cartesian rotations of the 7-DoF arm from the home posture drive its local IK into joint limits)
     nav_step: tuple[float, float] = (0.2, 0.45)  # m per nominal base action
     nav_influence: float = 0.55  # m, clearance within which furniture repels the base
+    nav_reckless: float = 0.12  # share of nominal drive steps aimed at the nearest furniture (a planner
+    # with a wrong map), so that base collisions get positives
+    pull_off_axis: float = 0.5  # share of nominal pulls turned off the joint's direction ...
+    pull_off_angle: tuple[float, float] = (0.5, 1.3)  # ... by this much (rad): the handle may slip out
+    pull_yank: float = 0.25  # share of nominal pulls that are a fast yank (max translation)
+    pick_joint_move_probability: float = 0.9  # pick-and-place: reach the pre-grasp by a joint move
+    approach_patience: int = 4  # Cartesian approach steps before another planned joint move is allowed
+    fast_lift_probability: float = 0.5  # episodes lifting/carrying at full speed with wrist jerks
+    jerk_rotation: tuple[float, float] = (0.15, 0.45)  # rad, wrist jerk in half the fast lift/carry steps
 
 
 @dataclass(frozen=True)
@@ -360,6 +369,7 @@ class ArticulatedPlanner(ScriptedPlanner):
         self._released = False
         self._retreat = 0
         self._scene = scene
+        self._sign = -1.0 if lay.direction == "close" else 1.0  # close: push the part back along its joint
 
     def _grasp_pose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Grasp position (3,), rotation (3, 3) and the outward normal of the front (3,), base frame."""
@@ -401,23 +411,36 @@ class ArticulatedPlanner(ScriptedPlanner):
         return self.reach(pre, r, "approach")
 
     def _pull(self) -> Action:
-        """One step opening the part, following its joint from the commanded tool pose."""
-        d = self.sim.data
-        step = float(self.rng.uniform(*self.config.pull_step))
+        """One step opening (closing: pushing back) the part, following its joint from the commanded
+        tool pose; some steps are turned off the joint's direction or yanked (grasp-loss positives)."""
+        d, c, rng = self.sim.data, self.config, self.rng
+        step = float(rng.uniform(*c.pull_step))
+        if rng.random() < c.pull_yank:
+            step = MAX_EE_TRANSLATION
         axis_w = d.xaxis[self._joint].copy()
         cp, cr = self.command()
         v = np.zeros(ACTION_DIM)
         if self.layout.kind == "drawer":
-            v[0:3] = self.rot_to_base(axis_w[:, None])[:, 0] * step
-            return clip_action(v)
-        anchor = self.to_base(d.xanchor[self._joint])
-        axis = self.rot_to_base(axis_w[:, None])[:, 0]
-        rel = cp - anchor
-        radius = float(np.linalg.norm(rel - axis * (rel @ axis)))
-        dtheta = step / max(radius, 0.1)
-        rot = mink.SO3.exp(axis * dtheta).as_matrix()
-        v[0:3] = anchor + rot @ rel - cp
-        v[3:6] = axis * dtheta
+            v[0:3] = self.rot_to_base(axis_w[:, None])[:, 0] * step * self._sign
+        else:
+            anchor = self.to_base(d.xanchor[self._joint])
+            axis = self.rot_to_base(axis_w[:, None])[:, 0]
+            rel = cp - anchor
+            radius = float(np.linalg.norm(rel - axis * (rel @ axis)))
+            dtheta = self._sign * step / max(radius, 0.1)
+            rot = mink.SO3.exp(axis * dtheta).as_matrix()
+            v[0:3] = anchor + rot @ rel - cp
+            v[3:6] = axis * dtheta
+        if rng.random() < c.pull_off_axis:
+            # Turn the translation about a random axis perpendicular to it (off the joint's direction).
+            t = v[0:3]
+            n = float(np.linalg.norm(t))
+            if n > 1e-6:
+                perp = random_unit(rng)
+                perp -= t * (perp @ t) / n**2
+                perp /= max(float(np.linalg.norm(perp)), 1e-9)
+                ang = float(rng.uniform(*c.pull_off_angle))
+                v[0:3] = mink.SO3.exp(perp * ang).as_matrix() @ t
         return clip_action(v)
 
 
@@ -436,6 +459,25 @@ class PickPlacePlanner(ScriptedPlanner):
         self._offset = 0.0  # tool z - object centre z at grasp
         self._released = False
         self._retreat = 0
+        # Grasps need an accurate pre-grasp: mostly planned joint moves (Cartesian steps from the home
+        # posture take most of the episode's states).
+        self._use_joint_move = bool(rng.random() < config.pick_joint_move_probability)
+        self._approach_steps = 0
+        self._fast = bool(rng.random() < config.fast_lift_probability)
+
+    def _held_move(self, goal: np.ndarray, phase: str) -> PlanStep:
+        """Lift/carry step towards ``goal``; in fast episodes at full speed with a random wrist jerk
+        (inertial loads that may shake a heavy, slippery object out of the grasp)."""
+        c = self.config
+        if not self._fast:
+            return PlanStep(action=self.toward(goal, None, c.step), phase=phase)
+        a = self.toward(goal, None, MAX_EE_TRANSLATION - 1e-3).vector.copy()
+        n = float(np.linalg.norm(a[0:3]))
+        if n > 1e-6:
+            a[0:3] *= (MAX_EE_TRANSLATION - 1e-3) / n
+        if self.rng.random() < 0.5:
+            a[3:6] = random_unit(self.rng) * float(self.rng.uniform(*c.jerk_rotation))
+        return PlanStep(action=clip_action(a), phase=phase + "_fast")
 
     def _object(self) -> tuple[np.ndarray, np.ndarray]:
         d = self.sim.data
@@ -458,11 +500,9 @@ class PickPlacePlanner(ScriptedPlanner):
             place_z = lay.support_z + 0.01 + hh + self._offset
             if np.hypot(*(p_obj[:2] - target[:2])) > 0.02:
                 if cp[2] < carry_z - 0.01:
-                    return PlanStep(
-                        action=self.toward(np.array([cp[0], cp[1], carry_z]), None, c.step), phase="lift"
-                    )
+                    return self._held_move(np.array([cp[0], cp[1], carry_z]), "lift")
                 goal = cp + np.array([target[0] - p_obj[0], target[1] - p_obj[1], carry_z - cp[2]])
-                return PlanStep(action=self.toward(goal, None, c.step), phase="carry")
+                return self._held_move(goal, "carry")
             if cp[2] > place_z + 0.01:
                 return PlanStep(
                     action=self.toward(np.array([cp[0], cp[1], place_z]), None, c.fine_step), phase="lower"
@@ -479,7 +519,13 @@ class PickPlacePlanner(ScriptedPlanner):
             self._offset = float(cp[2] - p_obj[2])
             return PlanStep(action=Action.close_gripper(), phase="grasp")
         if self.on_approach_line(p, r):
+            self._approach_steps = 0
             return PlanStep(action=self.toward(p, r, c.fine_step), phase="descend")
+        self._approach_steps += 1
+        if self._approach_steps > c.approach_patience:  # stuck: plan another joint move
+            self._approach_steps = 0
+            self._use_joint_move = True
+            self.new_attempt()
         return self.reach(p - r[:, 2] * c.pregrasp_offset, r, "approach")
 
     def _grasp(self, p_obj: np.ndarray, r_obj: np.ndarray, cr: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -528,6 +574,8 @@ class NavigationPlanner(ScriptedPlanner):
                 return None
         pos = np.array([x, y])
         v = goal / max(dist, 1e-9)
+        if lay.furniture and self.rng.random() < c.nav_reckless:
+            return self._reckless(pos, yaw)
         for f in lay.furniture:
             # Closest point of the footprint, then a repulsion growing as the clearance shrinks.
             cyaw, syaw = np.cos(f.yaw), np.sin(f.yaw)
@@ -553,6 +601,33 @@ class NavigationPlanner(ScriptedPlanner):
             body *= 0.3
         return PlanStep(
             action=clip_action(np.array([0, 0, 0, 0, 0, 0, body[0], body[1], 0.6 * dyaw, 0])), phase="drive"
+        )
+
+    def _reckless(self, pos: np.ndarray, yaw: float) -> PlanStep:
+        """A drive straight at the nearest furniture, up to a little past its footprint's edge."""
+        best: tuple[float, np.ndarray] | None = None
+        for f in self.layout.furniture:
+            cyaw, syaw = np.cos(f.yaw), np.sin(f.yaw)
+            d = pos - np.array(f.center)
+            local = np.array([cyaw * d[0] + syaw * d[1], -syaw * d[0] + cyaw * d[1]])
+            q = np.clip(local, -np.array(f.half), np.array(f.half))
+            near = np.array(f.center) + np.array([cyaw * q[0] - syaw * q[1], syaw * q[0] + cyaw * q[1]])
+            dist = float(np.linalg.norm(near - pos))
+            if best is None or dist < best[0]:
+                best = (dist, near)
+        assert best is not None
+        dist, near = best
+        to = near - pos
+        heading_w = float(np.arctan2(to[1], to[0]))
+        rel = heading_w - yaw
+        step = min(
+            max(dist - BASE_RADIUS, 0.0) + float(self.rng.uniform(0.05, 0.2)), MAX_BASE_TRANSLATION - 1e-3
+        )
+        body = np.array([np.cos(rel), np.sin(rel)]) * step
+        dyaw = float(np.arctan2(np.sin(rel), np.cos(rel)))
+        return PlanStep(
+            action=clip_action(np.array([0, 0, 0, 0, 0, 0, body[0], body[1], 0.3 * dyaw, 0])),
+            phase="reckless",
         )
 
 

@@ -64,7 +64,10 @@ class ArticulatedConfig:
     joint_frictionloss: Range = (0.0, 4.0)  # N or N m
     part_mass: Range = (0.5, 4.0)  # kg
     friction: Range = (0.4, 1.2)  # sliding friction of cabinet and handle geoms
-    goal_fraction: float = 0.5  # goal: joint past this fraction of its range
+    goal_fraction: float = 0.5  # goal: joint past this fraction of its range (opening episodes)
+    close_probability: float = 0.35  # share of closing episodes: the part starts open, goal "closed"
+    close_start: Range = (0.55, 0.9)  # fraction of the range the part starts at in a closing episode
+    close_goal_fraction: float = 0.1  # closing goal: joint below this fraction of its range
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,9 @@ class ArticulatedLayout:
     handle_geom: str
     handle_axis: tuple[float, float, float]  # bar axis in the part body frame (knob: the y_C axis)
     open_limit: float  # m (drawer) or rad (door)
-    goal_fraction: float
+    goal_fraction: float  # open: joint >= this fraction of open_limit; close: joint <= it
+    direction: str = "open"  # "open" (starts closed) or "close" (starts at start_fraction, pushed shut)
+    start_fraction: float = 0.0
 
 
 class ArticulatedScene(TrainingScene):
@@ -102,6 +107,10 @@ class ArticulatedScene(TrainingScene):
         standoff = uniform(rng, c.handle_standoff)
         damping, frictionloss = uniform(rng, c.joint_damping), uniform(rng, c.joint_frictionloss)
         mass, friction = uniform(rng, c.part_mass), uniform(rng, c.friction)
+        closing = bool(rng.random() < c.close_probability)
+        start_frac = uniform(rng, c.close_start) if closing else 0.0
+        limit = uniform(rng, c.door_range) if kind == DOOR else uniform(rng, c.drawer_travel) * depth
+        q0 = start_frac * limit  # start position of the part's joint
 
         # Handle centre in C. Door: near the free edge; drawer: anywhere across the front.
         if kind == DOOR:
@@ -116,11 +125,19 @@ class ArticulatedScene(TrainingScene):
             h = max(0.15, 2 * (zc - 0.05))
         xb = t + standoff
         handle_c = np.array([xb, yh, zh])
+        # Where the handle is at the start (closing episodes: with the part at q0), in C.
+        if kind == DOOR:
+            y_hinge = -w / 2 if side == "left" else w / 2
+            hinge_sign = -1.0 if side == "left" else 1.0  # the hinge axis is hinge_sign * z_C
+            hinge = np.array([0.0, y_hinge, 0.0])
+            handle_start = hinge + yaw_matrix(hinge_sign * q0) @ (handle_c - hinge)
+        else:
+            handle_start = handle_c + np.array([q0, 0.0, 0.0])
 
-        # Cabinet pose: C's x axis points back at the robot, turned by yaw_c.
+        # Cabinet pose: C's x axis points back at the robot, turned by yaw_c; the start handle at target.
         yaw_w = float(np.pi + yaw_c)
         rot = yaw_matrix(yaw_w)
-        origin = target - rot @ handle_c
+        origin = target - rot @ handle_start
         origin[2] = zc
         cab = spec.worldbody.add_body(name="cabinet", pos=origin.tolist(), quat=yaw_quat(yaw_w))
         gap = 0.005
@@ -167,9 +184,9 @@ class ArticulatedScene(TrainingScene):
         if kind == DOOR:
             y_hinge = -w / 2 if side == "left" else w / 2
             body_pos = np.array([0.0, y_hinge, 0.0])
-            part = cab.add_body(name="part", pos=body_pos.tolist())
+            # Built at q0 (MuJoCo's ``ref``: the joint value of the built pose), so that q = 0 is shut.
+            part = cab.add_body(name="part", pos=body_pos.tolist(), quat=yaw_quat(hinge_sign * q0))
             axis = [0.0, 0.0, -1.0] if side == "left" else [0.0, 0.0, 1.0]
-            limit = uniform(rng, c.door_range)
             j = part.add_joint(name="part_joint", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, pos=[0, 0, 0])
             add_box(
                 part,
@@ -182,8 +199,7 @@ class ArticulatedScene(TrainingScene):
             )
         else:
             body_pos = np.zeros(3)
-            part = cab.add_body(name="part", pos=[0.0, 0.0, 0.0])
-            limit = uniform(rng, c.drawer_travel) * depth
+            part = cab.add_body(name="part", pos=[float(q0), 0.0, 0.0])
             j = part.add_joint(name="part_joint", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1.0, 0.0, 0.0])
             add_box(
                 part,
@@ -225,6 +241,7 @@ class ArticulatedScene(TrainingScene):
                 rgba=front,
             )
         j.range = [0.0, float(limit)]
+        j.ref = float(q0)  # qpos0 (the reset value) is the start position
         j.limited = mujoco.mjtLimited.mjLIMITED_TRUE
         j.damping = [damping, 0.0, 0.0]  # MuJoCo 4: (linear, and two nonlinear terms)
         j.frictionloss = frictionloss
@@ -239,7 +256,9 @@ class ArticulatedScene(TrainingScene):
             handle_geom="handle",
             handle_axis=axis_local,
             open_limit=float(limit),
-            goal_fraction=c.goal_fraction,
+            goal_fraction=c.close_goal_fraction if closing else c.goal_fraction,
+            direction="close" if closing else "open",
+            start_fraction=start_frac,
         )
         self.params.update(
             kind=kind,
@@ -255,6 +274,8 @@ class ArticulatedScene(TrainingScene):
             handle_length=length,
             handle_standoff=standoff,
             open_limit=float(limit),
+            direction="close" if closing else "open",
+            start_fraction=start_frac,
             joint_damping=damping,
             joint_frictionloss=frictionloss,
             part_mass=mass,
@@ -321,4 +342,6 @@ class ArticulatedScene(TrainingScene):
         if lay is None:
             raise RuntimeError("ArticulatedScene.goal_reached before build: build the world first")
         q = float(data.qpos[model.joint(lay.joint).qposadr[0]])
+        if lay.direction == "close":
+            return q <= lay.goal_fraction * lay.open_limit
         return q >= lay.goal_fraction * lay.open_limit

@@ -34,7 +34,9 @@ class NavigationConfig:
     table_probability: float = 0.4  # a table (top on legs: the base fits under nothing, the arm may hit it)
     area_x: Range = (-1.0, 3.5)  # m
     area_y: Range = (-2.0, 2.0)  # m
-    start_clearance: float = 0.6  # m from the base centre to any furniture at reset
+    start_clearance: float = 0.6  # m from the base centre to any furniture at reset ...
+    near_probability: float = 0.4  # ... except, in this share of episodes, one piece placed close by:
+    near_clearance: Range = (0.32, 0.45)  # m from the base centre (base radius 0.27: 5-18 cm gap)
     goal_distance: Range = (1.2, 3.0)  # m
     goal_bearing: Range = (-1.2, 1.2)  # rad
     goal_clearance: float = 0.45  # m from the goal to any furniture
@@ -73,18 +75,31 @@ class NavigationScene(TrainingScene):
         goal = np.array([dist * np.cos(bearing), dist * np.sin(bearing)])
         lo, hi = c.num_furniture
         n = int(rng.integers(lo, hi + 1))
+        near = bool(rng.random() < c.near_probability)
+        near_clear = uniform(rng, c.near_clearance) if near else c.start_clearance
         items: list[Furniture] = []
         for k in range(n):
             for _ in range(60):
                 half = (uniform(rng, c.half_size), uniform(rng, c.half_size))
                 yaw = uniform(rng, (-np.pi, np.pi))
+                clear = c.start_clearance
                 if k == 0:  # on the way to the goal
                     u = uniform(rng, (0.35, 0.65))
                     side = np.array([-goal[1], goal[0]]) / max(np.linalg.norm(goal), 1e-9)
                     centre = goal * u + side * uniform(rng, c.path_obstacle_offset)
+                elif k == 1 and near:  # close to the start, in a random direction
+                    yaw = 0.0
+                    bearing_n = uniform(rng, (-np.pi, np.pi))
+                    u_n = np.array([np.cos(bearing_n), np.sin(bearing_n)])
+                    centre = u_n * (near_clear + max(half))
+                    for _ in range(8):  # slide along u_n until the gap to the base centre is near_clear
+                        centre = centre + u_n * (
+                            near_clear - rect_distance(np.zeros(2), centre, np.array(half), 0.0)
+                        )
+                    clear = near_clear - 0.01
                 else:
                     centre = np.array([uniform(rng, c.area_x), uniform(rng, c.area_y)])
-                ok_start = rect_distance(np.zeros(2), centre, np.array(half), yaw) >= c.start_clearance
+                ok_start = rect_distance(np.zeros(2), centre, np.array(half), yaw) >= clear
                 ok_goal = rect_distance(goal, centre, np.array(half), yaw) >= c.goal_clearance
                 if ok_start and ok_goal:
                     table = bool(rng.random() < c.table_probability)
@@ -137,6 +152,7 @@ class NavigationScene(TrainingScene):
         self.params.update(
             goal=[float(goal[0]), float(goal[1])],
             num_furniture=len(items),
+            near_start_clearance=near_clear if near else -1.0,
             friction=fric,
             furniture=[[*f.center, *f.half, f.yaw, f.height, float(f.table)] for f in items],
         )

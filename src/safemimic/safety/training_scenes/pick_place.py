@@ -43,8 +43,9 @@ class PickPlaceConfig:
     grasp_width: Range = (0.03, 0.065)  # m across the fingers (opening is 9 cm)
     object_length: Range = (0.03, 0.08)  # m, the other horizontal side of a box
     object_height: Range = (0.06, 0.18)  # m
-    object_mass: Range = (0.05, 1.5)  # kg
-    object_friction: Range = (0.3, 1.2)
+    object_mass: Range = (0.05, 3.0)  # kg
+    object_friction: Range = (0.05, 1.2)  # used against the finger pads too (object geom priority 2):
+    # light, rough objects hold; heavy, slippery ones slip out of the 2 x 40 N grip when lifted fast
     object_x: Range = (0.5, 0.68)  # m
     object_y: Range = (-0.42, -0.1)  # m
     receptacles: tuple[str, ...] = RECEPTACLES
@@ -293,7 +294,7 @@ class PickPlaceScene(TrainingScene):
             g.friction = [friction, 0.01, 0.001]
             g.mass = mass
         else:
-            add_box(
+            g = add_box(
                 body,
                 name,
                 [0, 0, 0],
@@ -302,6 +303,10 @@ class PickPlaceScene(TrainingScene):
                 mass=mass,
                 rgba=rgba,
             )
+        # Above the finger pads' priority 1: the object's own (randomized) friction governs the grip,
+        # so that slippery objects can slip out (object drop); condim 4 like the pads.
+        g.priority = 2
+        g.condim = 4
         return name
 
     def goal_reached(self, model: mujoco.MjModel, data: mujoco.MjData, holding: int) -> bool:
