@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from safemimic.tasks.base import Task
 from safemimic.tasks.boxing import Boxing
 from safemimic.tasks.erase_whiteboard import EraseWhiteboard
@@ -10,6 +12,7 @@ from safemimic.tasks.load_oven import LoadOven
 from safemimic.tasks.refrigerating import Refrigerating
 from safemimic.tasks.shelving import Shelving
 from safemimic.tasks.store_in_drawer import StoreInDrawer
+from safemimic.world.scenes.scene import Scene
 
 TASKS: dict[str, type[Task]] = {
     cls.name: cls
@@ -24,3 +27,8 @@ def make_task(name: str, config: object = None) -> Task:
     except KeyError:
         raise KeyError(f"unknown task {name!r}; valid tasks: {', '.join(TASKS)}") from None
     return cls(config)
+
+
+def scene_factories() -> dict[str, Callable[[], Scene]]:
+    """Task name -> a function building a fresh scene of it (for evaluation-only task transitions)."""
+    return {name: (lambda n=name: make_task(n).build_scene()) for name in TASKS}

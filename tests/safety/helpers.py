@@ -1,0 +1,59 @@
+"""Helpers of the safety tests: a tiny model config, observations and small synthetic datasets."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from safemimic.safety.dataset import SafetyDatasetWriter
+from safemimic.safety.model import SafetyModelConfig
+from safemimic.safety.synthetic import synthetic_episode
+from safemimic.world.observation import Observation
+
+NUM_POINTS = 64  # tiny clouds: the tests check logic, not capacity
+
+TINY: dict[str, object] = dict(
+    sa1_centroids=16,
+    sa1_radius=0.3,
+    sa1_neighbours=8,
+    sa1_mlp=(16, 16),
+    sa2_centroids=8,
+    sa2_radius=0.6,
+    sa2_neighbours=8,
+    sa2_mlp=(16, 16),
+    global_mlp=(32,),
+    action_mlp=(16, 16, 16, 16),
+    proprio_mlp=(16, 16, 16, 16),
+    head_mlp=(32,),
+)
+
+
+def tiny_config(**overrides: object) -> SafetyModelConfig:
+    return SafetyModelConfig(**{**TINY, **overrides})  # type: ignore[arg-type]
+
+
+def make_observation(seed: int = 0, num_points: int = NUM_POINTS, valid: int | None = None) -> Observation:
+    """An Observation of a synthetic wall scene."""
+    ep = synthetic_episode(seed, num_pairs=1, num_points=num_points)
+    p = ep.proprio[0]
+    return Observation(
+        points=ep.points[0],
+        points_valid=num_points if valid is None else valid,
+        ee_pose=p[0:7].astype(np.float64),
+        gripper_opening=float(p[7]),
+        wrench=np.zeros(6),
+        ft_bin=int(np.argmax(p[8:14])),
+        joint_positions=p[14:22].astype(np.float64),
+        base_pose=np.zeros(3),
+        time=0.0,
+    )
+
+
+def write_synthetic(
+    path: Path, seeds: range | list[int], pairs: int = 8, num_points: int = NUM_POINTS
+) -> Path:
+    with SafetyDatasetWriter(path, num_points=num_points) as w:
+        for s in seeds:
+            w.write_episode(synthetic_episode(s, pairs, num_points))
+    return path

@@ -1,0 +1,90 @@
+"""Training: loss goes down, held-out AUROC on a learnable synthetic rule, determinism, weights."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from torch.nn import functional as F
+
+from safemimic.safety.dataset import SafetyDataset
+from safemimic.safety.metrics import auroc, ensemble_metrics
+from safemimic.safety.synthetic import FORWARD
+from safemimic.safety.train import TrainConfig, class_weights, mode_losses, predict_dataset, train_ensemble
+from tests.safety.helpers import tiny_config, write_synthetic
+
+HELDOUT = 0.25
+
+
+def test_training_learns_the_synthetic_rules(synthetic_h5: Path) -> None:
+    train = SafetyDataset(synthetic_h5, "train", HELDOUT)
+    held = SafetyDataset(synthetic_h5, "heldout", HELDOUT)
+    result = train_ensemble(train, TrainConfig(epochs=10, batch_size=16), tiny_config(), progress=False)
+    total = result.train_losses.sum(axis=1)
+    assert result.train_losses.shape == (10, 6) and total[-1] < 0.25 * total[0]
+    assert result.heldout_losses.shape == (0, 6)
+    risks = predict_dataset(result.ensemble, held)
+    metrics = ensemble_metrics(risks, held.labels)
+    for mode in ("arm_collision", "base_collision", "force_torque", "any"):
+        assert metrics[mode].auroc > 0.9, (mode, metrics[mode])
+    # Among forward arm motions an arm collision depends only on the wall distance, which only the
+    # cloud shows: a model ignoring the cloud would score 0.5 there.
+    forward = held.action[:, 0] > FORWARD
+    assert auroc(risks[forward, 0], held.labels[forward, 0]) > 0.75
+    assert np.isnan(metrics["joint_limit"].auroc)  # never happens in these scenes
+    assert result.pairs_per_second > 0
+
+
+def test_training_is_deterministic(tmp_path: Path) -> None:
+    path = write_synthetic(tmp_path / "d.h5", range(6), pairs=4)
+    data, held = SafetyDataset(path, "train", 0.3), SafetyDataset(path, "heldout", 0.3)
+    cfg = TrainConfig(epochs=2, batch_size=8, seed=3, jitter_std=0.005)
+    a = train_ensemble(data, cfg, tiny_config(), held, progress=False)
+    b = train_ensemble(data, cfg, tiny_config(), held, progress=False)
+    np.testing.assert_array_equal(a.train_losses, b.train_losses)
+    assert a.heldout_losses.shape == (2, 6)
+    np.testing.assert_array_equal(a.heldout_losses, b.heldout_losses)
+    for (na, pa), (_, pb) in zip(
+        a.ensemble.state_dict().items(), b.ensemble.state_dict().items(), strict=True
+    ):
+        assert torch.equal(pa, pb), na
+    c = train_ensemble(data, TrainConfig(epochs=2, batch_size=8, seed=4), tiny_config(), progress=False)
+    assert not np.array_equal(a.train_losses, c.train_losses)
+
+
+def test_class_weights() -> None:
+    w = class_weights(np.array([0.5, 0.1, 0.0, 1.0, 0.001]), max_ratio=50.0)
+    np.testing.assert_allclose(w[0], [1.0, 1.0])
+    np.testing.assert_allclose(w[1], [0.5 / 0.9, 5.0])  # mean weight 0.9 * 0.556 + 0.1 * 5 = 1
+    np.testing.assert_allclose(w[2], [1.0, 1.0])  # nothing to balance
+    np.testing.assert_allclose(w[3], [1.0, 1.0])
+    assert w[4, 1] / w[4, 0] == pytest.approx(50.0)  # capped
+    assert 0.001 * w[4, 1] + 0.999 * w[4, 0] == pytest.approx(1.0)
+    np.testing.assert_array_equal(class_weights(np.array([0.1]), enabled=False), [[1.0, 1.0]])
+
+
+def test_mode_losses_are_per_mode_weighted_cross_entropy() -> None:
+    g = torch.Generator().manual_seed(0)
+    logits = torch.randn(5, 3, 2, generator=g)
+    labels = torch.randint(0, 2, (5, 3), generator=g)
+    weights = torch.tensor([[1.0, 1.0], [0.5, 3.0], [2.0, 0.25]])
+    got = mode_losses(logits, labels, weights)
+    for k in range(3):
+        ce = F.cross_entropy(logits[:, k], labels[:, k], reduction="none")
+        torch.testing.assert_close(got[k], (weights[k][labels[:, k]] * ce).mean())
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("lr", 0.0, "lr"),
+        ("batch_size", 0, "batch_size"),
+        ("epochs", 0, "epochs"),
+        ("jitter_std", -1.0, "jitter"),
+    ],
+)
+def test_train_config_validation(field: str, value: float, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        TrainConfig(**{field: value})  # type: ignore[arg-type]
