@@ -71,7 +71,9 @@ class ToyRobot:
     def hold(self, seconds: float) -> None:
         pass
 
-    def solve_ee(self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0) -> ToyIK | None:
+    def solve_ee(
+        self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0, min_margin: float = 0.0
+    ) -> ToyIK | None:
         q = np.zeros(8)
         q[0] = round(float(pose[0]) * 10)  # the toy grasp's mode is encoded in its x
         return ToyIK(q)
@@ -109,7 +111,12 @@ class ToyGrasps:
     """Three toy grasp modes whose x encodes the mode index (0, 1, 2)."""
 
     def modes(
-        self, obs: Observation, target_body: int, human_approach: np.ndarray | None, k: int = 3
+        self,
+        obs: Observation,
+        target_body: int,
+        human_approach: np.ndarray | None,
+        k: int = 3,
+        target_geom: int = -1,
     ) -> list:
         out = []
         for i in range(k):

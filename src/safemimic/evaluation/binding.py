@@ -72,6 +72,25 @@ def _never() -> bool:
     return False
 
 
+def generic_predicate(verb: str, objects: tuple[str, ...], names: dict[str, Any], robot: MujocoRobot) -> Any:
+    """A success check from the verb alone, for planned segments the task does not declare (the VLM's
+    role in the paper): near the target, holding it, or an articulated part moved. ``None`` if unknown."""
+    from safemimic.tasks.predicates import BaseNear, Grasped, JointOpened  # noqa: PLC0415
+
+    if not objects:
+        return None
+    target = names.get(objects[-1])
+    if verb in ("navigate_to", "navigate_with"):
+        ref = target.part_geom or target.body if target is not None else objects[-1]
+        return BaseNear(ref)
+    obj = names.get(objects[0])
+    if verb == "reach_for_and_grasp" and obj is not None:
+        return Grasped(obj.body)
+    if verb in ("open", "close") and obj is not None and obj.joint:
+        return JointOpened(obj.joint, 0.1 if verb == "close" else 0.5, closed=verb == "close")
+    return None
+
+
 def bind(
     plan: Plan, task: Any, robot: MujocoRobot
 ) -> tuple[list[SegmentGoal], PredicateSuccess, list[int], list[str]]:
@@ -93,21 +112,25 @@ def bind(
         name = f"{k}:{ps.success.name}"
         if match >= 0:
             pred = task_segs[match].predicate
-            preds[name] = lambda p=pred: bool(p.check(robot))
             cursor = match + 1
         else:
-            warnings.append(f"planned segment {k} {ps.success.name} matches no segment of task {task.name}")
-            preds[name] = _never
+            pred = generic_predicate(verb.value, objects, names, robot)
+            warnings.append(
+                f"planned segment {k} {ps.success.name} matches no segment of task {task.name}; "
+                + ("checked with a generic predicate" if pred is not None else "it can never succeed")
+            )
+        preds[name] = _never if pred is None else (lambda p=pred: bool(p.check(robot)))
         index.append(match)
-        target, approach = -1, None
+        target, target_geom, approach = -1, -1, None
         if ps.segment.type.value == GRASPING and objects:
             obj = names.get(objects[0])
-            body_name = obj.body if obj is not None else objects[0]
-            part = getattr(obj, "part_geom", None) if obj is not None else None
+            part = obj.part_geom if obj is not None else None
             try:
-                target = (
-                    int(robot.model.geom(part).bodyid[0]) if part else int(robot.model.body(body_name).id)
-                )
+                if part:
+                    target_geom = int(robot.model.geom(part).id)
+                    target = int(robot.model.geom(part).bodyid[0])
+                else:
+                    target = int(robot.model.body(obj.body if obj is not None else objects[0]).id)
             except KeyError:
                 warnings.append(f"grasp target {objects[0]!r} is not a body the robot can see")
             if ps.human_grasp is not None:
@@ -118,6 +141,7 @@ def bind(
                 kind=ps.segment.type.value,
                 actions=tuple(ps.actions),
                 target_body=target,
+                target_geom=target_geom,
                 human_approach=approach,
             )
         )

@@ -16,6 +16,7 @@ class ExplorationConfig:
     check_success_every_action: bool = True  # deviation: the pseudocode checks at trajectory ends only;
     # checking after every action (as the text describes) stops as soon as the goal is reached.
     pregrasp_distance: float = 0.12  # m the gripper stands back along its approach before grasping
+    grasp_joint_margin: float = 0.05  # rad/m a planned pre-grasp posture keeps from joint range ends
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).

@@ -60,6 +60,7 @@ class SegmentGoal:
     kind: str
     actions: tuple[Action, ...] = ()
     target_body: int = -1
+    target_geom: int = -1  # grasping an articulated object: its handle geom (-1: the whole body)
     human_approach: np.ndarray | None = None
     sampler: Callable[[np.random.Generator, int], np.ndarray] | None = None
     grasp_prior: Callable[[Any], GraspCandidate | None] | None = None
@@ -317,7 +318,8 @@ class Explorer:
         frame after that base motion). Base offsets are tried nearest first (mobile manipulation: the
         robot steps back or sideways to fit a grasp mode, as a person would)."""
         d = self.config.pregrasp_distance
-        sol = self.robot.solve_ee(g.pregrasp(d), num_seeds=12)
+        margin = self.config.grasp_joint_margin
+        sol = self.robot.solve_ee(g.pregrasp(d), num_seeds=12, min_margin=margin)
         if sol is not None:
             return sol, None, g.pose
         for off in self.config.grasp_base_offsets:
@@ -325,7 +327,7 @@ class Explorer:
             moved = g.pose.copy()
             moved[:2] = moved[:2] - np.array([dx, dy])  # the grasp seen from the shifted base (no yaw)
             cand = GraspCandidate(moved, g.score)
-            sol = self.robot.solve_ee(cand.pregrasp(d), num_seeds=8)
+            sol = self.robot.solve_ee(cand.pregrasp(d), num_seeds=8, min_margin=margin)
             if sol is not None:
                 return sol, np.array([dx, dy, 0.0]), moved
         return None, None, g.pose
@@ -382,8 +384,11 @@ class Explorer:
                 if fresh:  # the fresh candidate nearest the planned mode (position / 5 cm + approach angle)
                     g = min(
                         fresh,
-                        key=lambda c: float(np.linalg.norm(c.pose[:3] - planned.pose[:3])) / 0.05
-                        + float(np.arccos(np.clip(c.approach @ planned.approach, -1.0, 1.0))) / (np.pi / 4),
+                        key=lambda c: (
+                            float(np.linalg.norm(c.pose[:3] - planned.pose[:3])) / 0.05
+                            + float(np.arccos(np.clip(c.approach @ planned.approach, -1.0, 1.0)))
+                            / (np.pi / 4)
+                        ),
                     )
             if self._execute_grasp(g, mode):
                 return True

@@ -74,10 +74,14 @@ class GraspModeSampler:
     def __init__(self, config: GraspSamplerConfig | None = None) -> None:
         self.config = config or GraspSamplerConfig()
 
-    def candidates(self, obs: Observation, target_body: int) -> list[GraspCandidate]:
-        """All collision-free candidates for the object ``target_body`` seen in ``obs``."""
+    def candidates(self, obs: Observation, target_body: int, target_geom: int = -1) -> list[GraspCandidate]:
+        """All collision-free candidates for the object ``target_body`` seen in ``obs`` (only its part
+        ``target_geom``, e.g. a handle, when given and the observation labels geoms)."""
         c = self.config
-        if obs.raw_points is not None and obs.raw_segmentation is not None:
+        if target_geom >= 0 and obs.raw_points is not None and obs.raw_geoms is not None:
+            pts = obs.raw_points.astype(np.float64)
+            seg = np.where(obs.raw_geoms == target_geom, target_body, -1)
+        elif obs.raw_points is not None and obs.raw_segmentation is not None:
             pts, seg = obs.raw_points.astype(np.float64), obs.raw_segmentation
         elif obs.segmentation is not None:
             n_valid = max(obs.points_valid, 0)
@@ -145,10 +149,15 @@ class GraspModeSampler:
         return GraspCandidate(pose=np.concatenate([centre, quat_from_axes(x, y, z)]), score=score)
 
     def modes(
-        self, obs: Observation, target_body: int, human_approach: np.ndarray | None = None, k: int = 3
+        self,
+        obs: Observation,
+        target_body: int,
+        human_approach: np.ndarray | None = None,
+        k: int = 3,
+        target_geom: int = -1,
     ) -> list[GraspCandidate]:
         """Up to ``k`` grasp modes (K-medoids medoids), the closest to ``human_approach`` (3,) first."""
-        cands = self.candidates(obs, target_body)
+        cands = self.candidates(obs, target_body, target_geom)
         if len(cands) <= k:
             modes = cands
         else:

@@ -48,6 +48,7 @@ class Observation:
     segmentation: np.ndarray | None = None  # (N,) int32 body id per point (-1 unknown); perception only
     raw_points: np.ndarray | None = None  # (P, 3) all cropped depth hits before downsampling (grasping)
     raw_segmentation: np.ndarray | None = None  # (P,) body id per raw point
+    raw_geoms: np.ndarray | None = None  # (P,) geom id per raw point (parts such as handles)
 
     def ft_one_hot(self) -> np.ndarray:
         """(6,) float32 one-hot of ``ft_bin``."""

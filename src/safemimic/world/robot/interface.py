@@ -67,7 +67,9 @@ class Robot(Protocol):
         """Keep the current commands for ``seconds`` (the robot stays where it is)."""
         ...
 
-    def solve_ee(self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0) -> IKSolution | None:
+    def solve_ee(
+        self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0, min_margin: float = 0.0
+    ) -> IKSolution | None:
         """Plan joint targets (torso + arm) putting the tool at ``pose`` (7,) in the base frame."""
         ...
 

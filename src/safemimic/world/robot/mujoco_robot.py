@@ -160,6 +160,7 @@ class MujocoRobot:
             segmentation=cloud.bodies,
             raw_points=cloud.raw_points,
             raw_segmentation=cloud.raw_bodies,
+            raw_geoms=cloud.raw_geoms,
         )
 
     def ee_pose(self) -> np.ndarray:
@@ -225,10 +226,13 @@ class MujocoRobot:
             holding=self.monitor.grasp.body >= 0,
         )
 
-    def solve_ee(self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0) -> IKResult | None:
+    def solve_ee(
+        self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0, min_margin: float = 0.0
+    ) -> IKResult | None:
         """Joint targets (torso + arm) that put the tool at ``pose`` (7,) = position, quaternion wxyz in
         the base frame: warm start from the current command, then ``num_seeds`` random restarts; among
-        converged solutions, the one farthest from joint limits (ties: closest to the current posture).
+        converged solutions that keep ``min_margin`` (rad, m) from every range end, the one farthest from
+        joint limits (ties: closest to the current posture).
         ``None`` if no restart converges (the pose is out of reach)."""
         pose = np.asarray(pose, dtype=np.float64)
         if pose.shape != (7,) or not np.all(np.isfinite(pose)):
@@ -242,7 +246,10 @@ class MujocoRobot:
             res = self.ik.solve(target, q0)
             if res.position_error > 2e-3 or res.orientation_error > 0.02:
                 continue
-            margin = float(np.min(np.minimum(res.q - lo, hi - res.q)[1:]))
+            gaps = np.minimum(res.q - lo, hi - res.q)
+            if float(np.min(gaps)) < min_margin:
+                continue
+            margin = float(np.min(gaps[1:]))  # the score looks at the arm joints
             score = min(margin, 0.3) - 0.01 * float(np.linalg.norm(res.q - self._q_cmd))
             if best is None or score > best[0]:
                 best = (score, res)

@@ -43,6 +43,7 @@ class PointCloud:
     bodies: np.ndarray
     raw_points: np.ndarray | None = None  # (P, 3) every cropped ray hit before downsampling
     raw_bodies: np.ndarray | None = None  # (P,)
+    raw_geoms: np.ndarray | None = None  # (P,) geom id per raw point (a part segmenter's output)
 
 
 @dataclass
@@ -131,6 +132,7 @@ class DepthCamera:
             depth = depth + rng.normal(0.0, 1.0, depth.shape) * c.depth_noise_std * depth**2
         keep = hit & (depth >= self.min_depth) & (depth <= self.max_depth)
         body = np.where(hit, self._body_of_geom[np.maximum(grid.geomid, 0)], -1)[keep]
+        geom = grid.geomid[keep].copy()
         rng_dist = depth[keep] / grid.cos[keep]
         world = pos + dirs[keep] * rng_dist[:, None]  # (P, 3)
         x, y, yaw = data.qpos[self._base_x], data.qpos[self._base_y], data.qpos[self._base_yaw]
@@ -142,7 +144,9 @@ class DepthCamera:
         lo, hi = np.asarray(workspace[0]), np.asarray(workspace[1])
         inside = np.all((base >= lo) & (base <= hi), axis=1)
         cloud = downsample(base[inside], c.num_points, rng, body[inside])
-        return dataclasses.replace(cloud, raw_points=base[inside].astype(np.float32), raw_bodies=body[inside])
+        return dataclasses.replace(
+            cloud, raw_points=base[inside].astype(np.float32), raw_bodies=body[inside], raw_geoms=geom[inside]
+        )
 
 
 def downsample(
