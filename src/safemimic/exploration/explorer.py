@@ -303,7 +303,7 @@ class Explorer:
     def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
         obs = self.robot.observe(dense=True)
         modes = self.grasp_sampler.modes(
-            obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes
+            obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes, seg.target_geom
         )
         if seg.grasp_prior is not None:
             prior = seg.grasp_prior(obs)
