@@ -69,6 +69,12 @@ def _scene_objects(
     pos, part = {}, {}
     for o in scene.objects:
         pos[o.name] = d.xpos[m.body(o.body).id].copy()
+        if _free_qpos(m, o.body) is None:
+            # a static object (an articulated one: its closed state) is detected as a 3-D box: report
+            # the centre of its geometry's box
+            centre = _box_centre(m, d, o.body, _GEOM_KEYS.get(o.name, (o.name,)), o.name, o.extents)
+            if centre is not None:
+                pos[o.name] = centre
         if o.part_geom is not None:
             part[o.name] = d.geom_xpos[m.geom(o.part_geom).id].copy()
     return scene.objects, pos, part, m, d
@@ -196,6 +202,47 @@ def _render_keyframes(
         images.append(renderer.render().copy())
     renderer.close()
     return np.stack(images).astype(np.uint8), idx
+
+
+# Geom-name keys of objects that share their body with another object (the sink is the counter's
+# basin): the detector's box of such an object covers only the geoms whose names contain a key.
+_GEOM_KEYS: dict[str, tuple[str, ...]] = {"sink": ("sink", "basin")}
+
+
+def _box_centre(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    body: str,
+    keys: tuple[str, ...],
+    name: str,
+    extents: tuple[float, float, float],
+) -> np.ndarray | None:
+    """Centre of the world AABB of the box geoms of ``body`` and its children (what an RGB-D detector's
+    3-D box is centred on). A geom called ``name`` that alone has the object's ``extents`` is the
+    object (a whiteboard on its mount); else geoms whose names contain one of ``keys`` if any, else all."""
+    gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
+    if gid >= 0 and model.geom_type[gid] == mujoco.mjtGeom.mjGEOM_BOX:
+        size = 2.0 * np.abs(data.geom_xmat[gid].reshape(3, 3)) @ model.geom_size[gid]
+        if np.all(np.abs(size - np.asarray(extents)) < 0.02):
+            return data.geom_xpos[gid].copy()
+    root = model.body(body).id
+    sub = set()
+    for i in range(model.nbody):
+        j = i
+        while j > 0 and j != root:
+            j = int(model.body_parentid[j])
+        if j == root:
+            sub.add(i)
+    geoms = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in sub]
+    named = [g for g in geoms if any(k in model.geom(g).name for k in keys)]
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for g in named or geoms:
+        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
+            continue
+        half = np.abs(data.geom_xmat[g].reshape(3, 3)) @ model.geom_size[g]
+        lo = np.minimum(lo, data.geom_xpos[g] - half)
+        hi = np.maximum(hi, data.geom_xpos[g] + half)
+    return (lo + hi) / 2.0 if np.all(np.isfinite(lo)) else None
 
 
 def _free_qpos(model: mujoco.MjModel, body: str) -> int | None:

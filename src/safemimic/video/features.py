@@ -131,6 +131,12 @@ def box_distance(point: np.ndarray, center: np.ndarray, extents: np.ndarray | No
     return np.linalg.norm(outside, axis=1)
 
 
+def _first_finite(x: np.ndarray) -> np.ndarray:
+    """First finite row of (T, 3) ``x`` (NaN row if none)."""
+    ok = np.flatnonzero(np.all(np.isfinite(x), axis=1))
+    return x[ok[0]] if len(ok) else np.full(x.shape[1], np.nan)
+
+
 def nearest_object_to_wrist(
     track: HumanTrack, view: TrackView, frames: np.ndarray, exclude: tuple[int, ...] = ()
 ) -> int | None:
@@ -183,22 +189,33 @@ def receptacle_for(
     exclude: tuple[int, ...],
     frame: int,
     penalty: float,
+    margin: np.ndarray | None = None,
 ) -> int | None:
     """Receptacle that contains or is nearest to ``point`` at ``frame``.
 
     Distance is to the object's box if extents are known, else to its position; articulated objects
-    also count their part (an open drawer). Non-receptacle categories get ``penalty`` m added; ties go
-    to the smaller box.
+    also count their part and their box moved with the part (an open drawer). ``margin`` (3,) m grows
+    every box on each side (the placed object's half size: an object resting on a table touches its
+    box). Non-receptacle categories get ``penalty`` m added; ties (every box that contains the point)
+    go to the smaller box.
     """
     if track.num_objects == 0:
         return None
     f = int(np.clip(frame, 0, track.num_frames - 1))
     centers = view.positions[:, f]
     ext = track.object_extents
+    if ext is not None and margin is not None:
+        ext = ext + 2.0 * np.nan_to_num(np.asarray(margin, dtype=np.float64), nan=0.0)[None, :]
     d = box_distance(point, centers, ext)
     parts = view.parts[:, f]
     has_part = np.all(np.isfinite(parts), axis=1)
     dpart = np.where(has_part, np.linalg.norm(parts - point[None], axis=1), np.inf)
+    if ext is not None:
+        # the box of an articulated object moves with its part (an open drawer slides out with it)
+        first = np.array([_first_finite(view.parts[i]) for i in range(track.num_objects)])
+        shift = np.nan_to_num(parts - first, nan=0.0)
+        dmoved = np.where(has_part, box_distance(point, centers + shift, ext), np.inf)
+        dpart = np.minimum(dpart, dmoved)
     d = np.minimum(np.nan_to_num(d, nan=np.inf), dpart)
     cats = np.array([c.lower() in RECEPTACLE_CATEGORIES for c in track.object_categories])
     d = d + np.where(cats, 0.0, penalty)
@@ -277,6 +294,57 @@ def detect_oscillation(
     start = int(max(0, ex[0] - half))
     end = int(min(n, ex[-1] + half + 1))
     return Oscillation(start + offset, end + offset, tuple(int(e) + offset for e in ex), amp)
+
+
+@dataclass(frozen=True)
+class SurfaceSlide:
+    """A held tool sliding along a surface: the surface, the first and last touching frames, path (m)."""
+
+    surface: int
+    start: int
+    end: int
+    path: float
+
+
+def surface_slide(
+    track: HumanTrack,
+    view: TrackView,
+    tool: int,
+    start: int,
+    end: int,
+    touch: float = 0.02,
+    min_path: float = 0.3,
+) -> SurfaceSlide | None:
+    """A wipe without a regular oscillation (a few long strokes): the held ``tool`` touches a surface.
+
+    Needs extents. On frames ``[start, end)`` the tool's box (its extents around its detection, the
+    wrist if undetected) is within ``touch`` m of another object's box; the surface is the object
+    touched most often, and the tool must travel at least ``min_path`` m (3-D path) while touching it.
+    """
+    ext = track.object_extents
+    if ext is None or end - start < 2 or track.num_objects < 2:
+        return None
+    pos = view.positions[tool, start:end]
+    if not np.all(np.isfinite(pos)):
+        pos = view.wrist[start:end]
+    grow = np.nan_to_num(ext[tool], nan=0.0)
+    grown = ext + grow[None, :]  # tool half size on each side of every box
+    d = np.stack([box_distance(pos[i], view.positions[:, start + i], grown) for i in range(len(pos))])
+    d = np.nan_to_num(d, nan=np.inf)
+    d[:, tool] = np.inf
+    d[:, ~view.detected] = np.inf
+    touching = d < touch
+    counts = touching.sum(axis=0)
+    if counts.max() < 2:
+        return None
+    surf = int(np.argmax(counts))
+    on = touching[:, surf]
+    steps = np.linalg.norm(np.diff(pos, axis=0), axis=1)
+    path = float(steps[on[1:] & on[:-1]].sum())
+    if path < min_path:
+        return None
+    idx = np.flatnonzero(on)
+    return SurfaceSlide(surf, start + int(idx[0]), start + int(idx[-1]) + 1, path)
 
 
 def lift_end(points: np.ndarray, min_horizontal: float, still: float) -> int:

@@ -22,6 +22,7 @@ from safemimic.video.features import (
     nearest_object_to_wrist,
     object_following_wrist,
     receptacle_for,
+    surface_slide,
 )
 from safemimic.video.segment import Label, SegmentType, Verb
 from safemimic.video.track import HumanTrack
@@ -183,11 +184,16 @@ class GeometricLabeler:
             surface = self._surface(ctx, obj, osc.start, osc.end)
             if surface is not None:
                 return Label(Verb.WIPE, (ctx.name(surface), name))
+        elif c.phase == "wipe" or not (c.starts_with_grasp or c.ends_with_release):
+            slide = surface_slide(track, view, obj, s, e)  # a few long strokes along a surface
+            if slide is not None:
+                return Label(Verb.WIPE, (ctx.name(slide.surface), name))
         moved = float(np.linalg.norm(view.positions[obj, e - 1, :2] - view.positions[obj, s, :2]))
         if c.ends_with_release and (moved >= cfg.place_min_displacement or not c.starts_with_grasp):
             after = np.arange(e - 1, min(track.num_frames, e + 5))
             point = np.median(view.positions[obj, after], axis=0)
-            rec = receptacle_for(track, view, point, (obj,), int(after[-1]), cfg.receptacle_penalty)
+            half = None if track.object_extents is None else track.object_extents[obj] / 2.0
+            rec = receptacle_for(track, view, point, (obj,), int(after[-1]), cfg.receptacle_penalty, half)
             if rec is not None:
                 return Label(Verb.PLACE, (name, ctx.name(rec)))
         return Label(Verb.PICK, (name,))

@@ -25,6 +25,8 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from safemimic.video.consistency import ConsistencyPass, RuleBasedConsistency
 from safemimic.video.features import (
+    Oscillation,
+    SurfaceSlide,
     TrackView,
     detect_oscillation,
     lift_end,
@@ -32,6 +34,7 @@ from safemimic.video.features import (
     object_following_wrist,
     remove_short_runs,
     runs,
+    surface_slide,
 )
 from safemimic.video.geometry import moving_average
 from safemimic.video.labelers import GeometricLabeler, ParseContext, SegmentCandidate, SegmentLabeler
@@ -390,7 +393,14 @@ class HumanVideoParser:
             return [SegmentCandidate(man, s, e, obj, grasp, release, "articulated")]
         min_len = max(1, cfg.frames(cfg.min_segment_s, track.fps))
         pts = view.positions[obj, s:e] if obj is not None and view.detected[obj] else view.wrist[s:e]
-        osc = detect_oscillation(view.wrist[s:e], cfg.wipe_min_amplitude, cfg.wipe_min_extrema, offset=s)
+        osc: Oscillation | SurfaceSlide | None = detect_oscillation(
+            view.wrist[s:e], cfg.wipe_min_amplitude, cfg.wipe_min_extrema, offset=s
+        )
+        if osc is None and obj is not None:
+            # a few long strokes: the held tool slides along a surface (not before its own release)
+            slide = surface_slide(track, view, obj, s, e)
+            if slide is not None and (not release or slide.end <= e - min_len):
+                osc = slide
         moved = float(np.linalg.norm(pts[-1, :2] - pts[0, :2])) >= cfg.place_min_displacement
         phases: list[tuple[str, int, int]] = []
         cur = s
