@@ -13,24 +13,19 @@ class ExplorationConfig:
     max_actions_per_mode: int = 50  # actions without success before backtracking to the grasp segment
     num_grasp_modes: int = 3  # grasp candidates clustered with K-medoids into this many modes
     max_segment_attempts: int = 2  # resampled attempts of a segment with no grasp to fall back to
-    check_success_every_action: bool = True  # deviation: the pseudocode checks at trajectory ends only;
-    # checking after every action (as the text describes) stops as soon as the goal is reached.
+    check_success_every_action: bool = False  # the pseudocode checks success at trajectory ends only; True
+    # also checks after every manipulation action and stops as soon as the goal holds (this leaves the arm
+    # wherever the goal first held, e.g. a package barely lifted before driving off, so it is off by default)
+    risk_tie: float = 0.1  # Q_safe bins treated as equal when sorting (not in the paper: without it the
+    # safety model's small differences between safe candidates decide, and the robot drifts from the human)
     pregrasp_distance: float = 0.12  # m the gripper stands back along its approach before grasping
     grasp_joint_margin: float = 0.05  # rad/m a planned pre-grasp posture keeps from joint range ends
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
-    grasp_base_offsets: tuple[tuple[float, float], ...] = (
-        (-0.1, 0.0),
-        (0.0, 0.1),
-        (0.0, -0.1),
-        (-0.1, 0.1),
-        (-0.1, -0.1),
-        (0.1, 0.0),
-        (-0.2, 0.0),
-        (0.0, 0.2),
-        (0.0, -0.2),
-        (-0.2, 0.1),
-        (-0.2, -0.1),
-        (-0.1, 0.2),
+    grasp_base_offsets: tuple[tuple[float, float], ...] = tuple(
+        sorted(
+            ((0.1 * i, 0.1 * j) for i in range(-3, 4) for j in range(-3, 4) if (i, j) != (0, 0)),
+            key=lambda o: (o[0] ** 2 + o[1] ** 2, o),
+        )
     )

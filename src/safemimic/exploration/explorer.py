@@ -255,7 +255,12 @@ class Explorer:
         obs = self.robot.observe()
         risks = np.asarray(self.risk.risks(obs, cands), dtype=np.float64)  # (m, K)
         q = risks.max(axis=1) if risks.size else np.zeros(len(cands))
-        order = np.argsort(q, kind="stable")
+        # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
+        # nearer the human's action (sample 0) goes first, so a safe path stays close to the demonstration.
+        human = samples[0, t]
+        near = np.linalg.norm(cands - human, axis=1)
+        tie = max(self.config.risk_tie, 1e-9)
+        order = np.lexsort((near, np.floor(q / tie)))
         eps = self.config.epsilon
         ev_c = self.trace.add(
             "candidates",
@@ -280,7 +285,8 @@ class Explorer:
                 raise _Abort()
             self.explored += 1
             self._do_action(Action(cands[i]), float(q[i]))
-            if self.config.check_success_every_action and self._succeeded(seg):
+            early = self.config.check_success_every_action and seg.kind == MANIPULATION
+            if early and self._succeeded(seg):
                 return True
             if self._safe_explore(samples, t + 1, seg):
                 return True

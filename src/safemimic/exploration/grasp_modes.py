@@ -158,14 +158,25 @@ class GraspModeSampler:
     ) -> list[GraspCandidate]:
         """Up to ``k`` grasp modes (K-medoids medoids), the closest to ``human_approach`` (3,) first."""
         cands = self.candidates(obs, target_body, target_geom)
+        has_human = human_approach is not None and np.linalg.norm(human_approach) > 1e-9
+        h = (
+            np.asarray(human_approach, dtype=np.float64) / np.linalg.norm(human_approach)
+            if has_human
+            else None
+        )
         if len(cands) <= k:
             modes = cands
         else:
             dist = pose_distance_matrix(cands)
             res = kmedoids.fasterpam(dist, k, random_state=self.config.seed, n_cpu=1)
+            labels = np.asarray(res.labels)
             modes = [cands[int(i)] for i in res.medoids]
-        if human_approach is not None and np.linalg.norm(human_approach) > 1e-9:
-            h = np.asarray(human_approach, dtype=np.float64) / np.linalg.norm(human_approach)
+            if h is not None:
+                # The human's mode is represented by its candidate closest to the human grasp, not by the
+                # cluster's medoid: the paper executes "the grasp closest to the human's" first.
+                best = int(np.argmax([float(c.approach @ h) for c in cands]))
+                modes[int(labels[best])] = cands[best]
+        if h is not None:
             modes.sort(key=lambda g: -float(g.approach @ h))
         else:
             modes.sort(key=lambda g: -g.score)
