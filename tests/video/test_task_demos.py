@@ -11,15 +11,16 @@ from safemimic.demos.generator import record_demo
 from safemimic.tasks import TASKS
 from safemimic.video.parser import parse_track
 
-# The last segment of these tasks is one ground-truth close/open that contains a short step back (and,
-# for the drawer, a new reach and grasp): the parser splits it; see the report in the benchmark.
-KNOWN_SPLIT = {"store_in_drawer", "fill_pot", "load_oven"}
+# fill_pot: the faucet lever rotates about a pivot at its detection box's centre, so the handle-to-body
+# distance the labeller reads as open/close shrinks while the lever is pushed on ("close [faucet]"),
+# and the task declares the faucet as one ``open`` segment without the step and the reach to it.
+KNOWN_SPLIT = {"fill_pot"}
 
 
 @pytest.mark.parametrize("name", sorted(TASKS))
 def test_task_demo_sequences_match_ground_truth(name):
     if name in KNOWN_SPLIT:
-        pytest.xfail("ground truth merges a repositioning step into the final close/open")
+        pytest.xfail("faucet toggle reads as close, and its step and reach are not declared segments")
     for seed in (0, 1, 2):
         tr = record_demo(name, seed)
         assert tr.ground_truth is not None

@@ -18,7 +18,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from safemimic.demos.human import KinematicHuman, wrist_from_hand
+from safemimic.demos.human import KinematicHuman, PartModel, wrist_from_hand
 from safemimic.tasks.base import STYLES, HumanStyle, Task
 from safemimic.tasks.registry import TASKS, make_task
 from safemimic.video.segment import Label, ParsedSegment
@@ -91,7 +91,14 @@ def record_demo(task: Task | str, seed: int = 0, config: DemoConfig | None = Non
     objects, pos, part, model, data = _scene_objects(task)
     movable = {o.name: (part[o.name] if o.articulated else pos[o.name]) for o in objects}
     start = task.build_scene().robot_start
-    human = KinematicHuman(start, movable, speed=style.speed, hip_height=style.hip_height, fps=cfg.fps)
+    human = KinematicHuman(
+        start,
+        movable,
+        speed=style.speed,
+        hip_height=style.hip_height,
+        fps=cfg.fps,
+        parts=_part_models(model, data, objects),
+    )
     steps = task.human_strategy(style)
     frames = human.play(steps)
     t = len(frames)
@@ -99,8 +106,14 @@ def record_demo(task: Task | str, seed: int = 0, config: DemoConfig | None = Non
     hip = np.stack([f.hip for f in frames])
     hand = np.stack([f.hand for f in frames])
     contact = np.array([f.contact for f in frames])
+    # the object in contact: the one held, else the part the empty hand pushes
+    in_hand = [f.held if f.held is not None else f.touched for f in frames]
     contact_obj = np.array(
-        [names.index(f.held) if f.held in names and f.contact > 0.5 else -1 for f in frames], dtype=np.int32
+        [
+            names.index(h) if h in names and f.contact > 0.5 else -1
+            for h, f in zip(in_hand, frames, strict=True)
+        ],
+        dtype=np.int32,
     )
     opos = np.zeros((len(objects), t, 3))
     ppos = np.full((len(objects), t, 3), np.nan)
@@ -165,6 +178,50 @@ def record_demo(task: Task | str, seed: int = 0, config: DemoConfig | None = Non
         ground_truth=tuple(gt),
     )
     return cfg.noise.apply(track, seed)
+
+
+def _part_models(model: mujoco.MjModel, data: mujoco.MjData, objects: list) -> dict[str, PartModel]:
+    """The articulated objects' moving parts on their joints (closed state of ``data``), for the human."""
+    out: dict[str, PartModel] = {}
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    for o in objects:
+        if o.part_geom is None or o.joint is None:
+            continue
+        j = model.joint(o.joint)
+        jid, kind = int(j.id), int(model.jnt_type[j.id])
+        if kind not in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
+            continue
+        body, dof = int(model.jnt_bodyid[jid]), int(model.jnt_dofadr[jid])
+        sub = set()
+        for b in range(model.nbody):
+            k = b
+            while k > 0 and k != body:
+                k = int(model.body_parentid[k])
+            if k == body:
+                sub.add(b)
+        boxes = tuple(
+            (data.geom_xpos[g].copy(), data.geom_xmat[g].reshape(3, 3).copy(), model.geom_size[g].copy())
+            for g in range(model.ngeom)
+            if int(model.geom_bodyid[g]) in sub and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX
+        )
+        lo, hi = (float(v) for v in model.jnt_range[jid]) if model.jnt_limited[jid] else (-np.inf, np.inf)
+        out[o.name] = PartModel(
+            kind="hinge" if kind == mujoco.mjtJoint.mjJNT_HINGE else "slide",
+            anchor=data.xanchor[jid].copy(),
+            axis=data.xaxis[jid].copy(),
+            q0=float(data.qpos[model.jnt_qposadr[jid]]),
+            lo=lo,
+            hi=hi,
+            handle=data.geom_xpos[model.geom(o.part_geom).id].copy(),
+            boxes=boxes,
+            mass=float(model.body_subtreemass[body]),
+            com=data.subtree_com[body].copy(),
+            friction=float(model.dof_frictionloss[dof]),
+            damping=float(model.dof_damping[dof]),
+            inertia=max(float(mass[dof, dof]), 1e-6),
+        )
+    return out
 
 
 def _render_keyframes(

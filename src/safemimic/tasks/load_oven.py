@@ -4,7 +4,9 @@ Embodiment gap: the oven cavity is 20 cm high. The human grasps the item top-dow
 wrist sit above a top-down grasp point and hit the cavity's ceiling while sliding the item in (arm
 collision). A side grasp at item height slides in. The bottom-hinged door is opened by pulling its handle
 (wrist rolled -90 degrees so the fingers close vertically on the bar) past ~20 degrees and letting it fall
-open; it is closed by lifting its free edge back up with the closed gripper.
+open; it is closed by lifting its free edge back up with the closed gripper: after placing the item the
+human steps back from the open door (0.16 m), reaches under it with the closed hand and pushes it shut,
+three segments (``navigate_to``, ``reach_for_and_grasp``, ``close`` the oven) as the parser sees them.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from safemimic.tasks.base import STYLES, EmbodimentGap, HumanStyle, Segment, Task
-from safemimic.tasks.predicates import BaseNear, Grasped, InRegion, JointOpened, LiftedAndHeld
+from safemimic.tasks.predicates import BaseNear, Grasped, InRegion, JointOpened, LiftedAndHeld, ToolNear
 from safemimic.tasks.scenes.common import HomeScene, add_item, add_table
 from safemimic.tasks.scenes.oven import add_oven
 from safemimic.tasks.strategy import (
@@ -105,6 +107,9 @@ class LoadOven(Task):
                 ("item", "oven"),
                 InRegion("item", (fx + 0.02, fy - 0.2, h), (fx + 0.36, fy + 0.2, h + 0.22), released=True),
             ),
+            # the human steps back from the open door and lifts it shut from below with the closed hand
+            Segment(Verb.NAVIGATE_TO, ("oven",), BaseNear("oven_door_handle", ((0.2, 1.0), (-0.6, 0.6)))),
+            Segment(Verb.REACH_FOR_AND_GRASP, ("oven",), ToolNear("oven_door", 0.08)),
             Segment(Verb.CLOSE, ("oven",), JointOpened("oven_door_joint", 0.05, closed=True)),
         )
 
@@ -130,17 +135,18 @@ class LoadOven(Task):
         steps: list[Step] = [
             ReachTo(8, CARRY, SIDE, frame="base"),
             BaseTo(8, hx - 0.75, hy + 0.2),
-            Grip(8, True),
         ]
         # fingertips under the open door, then up along the arc (tool 4 cm outside the door face)
         for k, th in enumerate(np.linspace(1.45, 0.05, 8)):
             p = (hx - (r + 0.0) * np.sin(th) - 0.05 * np.cos(th), hy, hz + r * np.cos(th) - 0.05 * np.sin(th))
             steps.append(
-                HandTo(8, (float(p[0]), float(p[1]), float(p[2])), max_step=0.02)
+                HandTo(10, (float(p[0]), float(p[1]), float(p[2])), max_step=0.02)
                 if k
-                else ReachTo(8, (float(p[0]), float(p[1]), float(p[2]) - 0.03), SIDE)
+                else ReachTo(9, (float(p[0]), float(p[1]), float(p[2]) - 0.03), SIDE)
             )
-        steps.append(MoveHand(8, (-0.1, 0.0, 0.0)))
+            if not k:
+                steps.append(Grip(9, True))  # close the hand under the door
+        steps.append(MoveHand(10, (-0.1, 0.0, 0.0)))
         return steps
 
     def _load(self, grasp: str, st: HumanStyle) -> list[Step]:

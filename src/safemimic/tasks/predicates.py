@@ -146,6 +146,27 @@ class InBodyRegion(Predicate):
 
 
 @dataclass(frozen=True)
+class ToolNear(Predicate):
+    """The tool point (finger-pad centre) is within ``distance`` m of a box geom of body ``body`` (a part
+    about to be pushed with the closed gripper, which ``Grasped`` cannot see)."""
+
+    body: str
+    distance: float = 0.06
+
+    def __call__(self, model: mujoco.MjModel, data: mujoco.MjData) -> bool:
+        tool = np.mean([data.geom_xpos[model.geom(p).id] for p in PAD_GEOMS], axis=0)
+        bid = model.body(self.body).id
+        for g in np.flatnonzero(model.geom_bodyid == bid):
+            if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
+                continue
+            rot = data.geom_xmat[g].reshape(3, 3)
+            local = rot.T @ (tool - data.geom_xpos[g])
+            if float(np.linalg.norm(np.maximum(np.abs(local) - model.geom_size[g], 0.0))) <= self.distance:
+                return True
+        return False
+
+
+@dataclass(frozen=True)
 class JointOpened(Predicate):
     """Joint ``joint`` is past ``fraction`` of its range from the lower end (``closed=True``: below it)."""
 

@@ -1,5 +1,9 @@
 """``store_in_drawer``: open the drawer, pick the item from the table, store it in the drawer, close it.
 
+Segments follow what the demonstrator does: after placing the item the human steps back from the
+pulled-out drawer (0.16-0.26 m), takes the handle again and pushes the drawer shut, so closing is three
+segments (``navigate_to``, ``reach_for_and_grasp``, ``close`` the drawer), as the parser sees them.
+
 Embodiment gap: the drawer handle is a horizontal bar, so the fingers must close vertically on it. The
 human turns the wrist palm-down (in TIAGo's terms: the tool rolled +90 degrees about its approach axis)
 and pulls the drawer towards the body. For TIAGo++ that roll puts arm joint 7 near the end of its range
@@ -97,6 +101,9 @@ class StoreInDrawer(Task):
                 ("item", "drawer"),
                 InBodyRegion("item", "cabinet_drawer", (-0.2, -0.22, 0.0), (0.2, 0.22, 0.1), released=True),
             ),
+            # the human steps back from the pulled-out drawer and takes its handle again to push it shut
+            Segment(Verb.NAVIGATE_TO, ("drawer",), BaseNear("cabinet_drawer_handle")),
+            Segment(Verb.REACH_FOR_AND_GRASP, ("drawer",), Grasped("cabinet_drawer")),
             Segment(Verb.CLOSE, ("drawer",), JointOpened(j, 0.1, closed=True)),
         )
 
@@ -131,12 +138,12 @@ class StoreInDrawer(Task):
             MoveHand(7, (0.0, 0.0, 0.08)),
             ReachTo(8, CARRY, SIDE, frame="base"),
             BaseTo(8, h[0] - standoff - c.pull, h[1] + 0.2),
-            ReachTo(8, (h[0] - c.pull - 0.08, h[1], h[2]), q),
-            MoveHand(8, (0.08, 0.0, 0.0)),
-            Grip(8, True, "drawer"),
-            MoveHand(8, (c.pull, 0.0, 0.0), max_step=0.03),
-            Grip(8, False),
-            MoveHand(8, (-0.08, 0.0, 0.0)),
+            ReachTo(9, (h[0] - c.pull - 0.08, h[1], h[2]), q),
+            MoveHand(9, (0.08, 0.0, 0.0)),
+            Grip(9, True, "drawer"),
+            MoveHand(10, (c.pull, 0.0, 0.0), max_step=0.03),
+            Grip(10, False),
+            MoveHand(10, (-0.08, 0.0, 0.0)),
         ]
 
     def human_strategy(self, style: HumanStyle | None = None) -> list[Step]:
