@@ -48,7 +48,12 @@ BRANCHES = 3
 OPEN, HOLD = 0.09, 0.04  # gripper openings: open, closed on an object
 
 TINY = ILModelConfig(
-    num_points=16, point_mlp=(16, 16), proprio_mlp=(16,), rnn_hidden=16, rnn_layers=1, history=3,
+    num_points=16,
+    point_mlp=(16, 16),
+    proprio_mlp=(16,),
+    rnn_hidden=16,
+    rnn_layers=1,
+    history=3,
     head_mlp=(16,),
 )
 
@@ -97,8 +102,15 @@ def make_episode(
             labels[r, FailureMode.ARM_COLLISION] = 1 if b == 1 else 0
         ee = ee + action[s * BRANCHES, :3]
     return Episode(
-        seed=seed, scene_family=family, scene_params={"kind": "drawer"}, goal_reached=goal,
-        points=points, proprio=proprio, action=action, labels=labels, step=step,
+        seed=seed,
+        scene_family=family,
+        scene_params={"kind": "drawer"},
+        goal_reached=goal,
+        points=points,
+        proprio=proprio,
+        action=action,
+        labels=labels,
+        step=step,
     )
 
 
@@ -269,8 +281,28 @@ def test_cli_dry_run_and_train(il_h5: Path, tmp_path: Path, capsys: pytest.Captu
     assert main(["train", "--data", str(il_h5), "--out", str(tmp_path), "--dry-run", "--history", "3"]) == 0
     out = capsys.readouterr().out
     assert "all_safe/place" in out and "successful/close" in out
-    rc = main(["train", "--data", str(il_h5), "--out", str(tmp_path), "--kinds", "all_safe", "--segments",
-               "close", "--epochs", "1", "--history", "2", "--num-points", "8", "--threads", "1", "--quiet"])
+    rc = main(
+        [
+            "train",
+            "--data",
+            str(il_h5),
+            "--out",
+            str(tmp_path),
+            "--kinds",
+            "all_safe",
+            "--segments",
+            "close",
+            "--epochs",
+            "1",
+            "--history",
+            "2",
+            "--num-points",
+            "8",
+            "--threads",
+            "1",
+            "--quiet",
+        ]
+    )
     assert rc == 0 and checkpoint_path(tmp_path, "all_safe", "close").is_file()
 
 
@@ -280,9 +312,15 @@ def test_cli_dry_run_and_train(il_h5: Path, tmp_path: Path, capsys: pytest.Captu
 def observation(ee: np.ndarray, opening: float) -> Observation:
     rng = np.random.default_rng(0)
     return Observation(
-        points=rng.uniform(-1, 1, size=(N, 3)).astype(np.float32), points_valid=N,
-        ee_pose=np.array([*ee, 1.0, 0.0, 0.0, 0.0]), gripper_opening=opening, wrench=np.zeros(6), ft_bin=0,
-        joint_positions=np.zeros(8), base_pose=np.zeros(3), time=0.0,
+        points=rng.uniform(-1, 1, size=(N, 3)).astype(np.float32),
+        points_valid=N,
+        ee_pose=np.array([*ee, 1.0, 0.0, 0.0, 0.0]),
+        gripper_opening=opening,
+        wrench=np.zeros(6),
+        ft_bin=0,
+        joint_positions=np.zeros(8),
+        base_pose=np.zeros(3),
+        time=0.0,
     )
 
 
@@ -363,7 +401,12 @@ def test_run_il_fake_trial(il_h5: Path, tmp_path: Path) -> None:
     monitor = HumanMonitor(trial.robot)  # type: ignore[arg-type]
     trace = Trace()
     res, interventions = run_il(
-        "il_successful", trial, monitor, trace, seed=0, ckpt_dir=tmp_path,
+        "il_successful",
+        trial,
+        monitor,
+        trace,
+        seed=0,
+        ckpt_dir=tmp_path,
         config=ILRunConfig(horizon=8, threads=1),
     )
     assert [o.name for o in res.segments] == [g.name for g in trial.goals]
@@ -381,8 +424,15 @@ def test_run_il_fake_trial(il_h5: Path, tmp_path: Path) -> None:
     assert all(e["segment"] == 0 for e in trace.of_type("execute") if e.get("given"))
     # deterministic given the seed
     trial2 = fake_trial()
-    res2, _ = run_il("il_successful", trial2, HumanMonitor(trial2.robot), Trace(), seed=0,  # type: ignore[arg-type]
-                     ckpt_dir=tmp_path, config=ILRunConfig(horizon=8, threads=1))
+    res2, _ = run_il(
+        "il_successful",
+        trial2,
+        HumanMonitor(trial2.robot),
+        Trace(),
+        seed=0,  # type: ignore[arg-type]
+        ckpt_dir=tmp_path,
+        config=ILRunConfig(horizon=8, threads=1),
+    )
     assert [a.vector.tolist() for a in trial2.robot.acts] == [a.vector.tolist() for a in trial.robot.acts]
 
 
@@ -392,8 +442,9 @@ def test_run_il_counts_interventions_and_resets(il_h5: Path, tmp_path: Path) -> 
     goal = SegmentGoal("0:place(item, shelf)", MANIPULATION)
     trial = FakeTrial(robot, [goal], PredicateSuccess({goal.name: lambda: False}))
     monitor = HumanMonitor(robot)  # type: ignore[arg-type]
-    res, interventions = run_il("il_all_safe", trial, monitor, Trace(), 0, ckpt_dir=tmp_path,
-                                config=ILRunConfig(horizon=3, threads=1))
+    res, interventions = run_il(
+        "il_all_safe", trial, monitor, Trace(), 0, ckpt_dir=tmp_path, config=ILRunConfig(horizon=3, threads=1)
+    )
     assert res.segments[0].actions == 3 and monitor.executed == 3
     # every arm action from z = 1.25 m ends above 1.2 m: unsafe, counted, and reset by its inverse
     assert interventions == monitor.unsafe == 3 and monitor.by_mode == {"arm_collision": 3}

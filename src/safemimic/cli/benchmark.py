@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         print("safemimic benchmark: --trials must be at least 1", file=sys.stderr)
         return 2
     try:
-        risk = load_risk(args.ckpt)
+        risk = load_risk(args.ckpt, calibration=args.sqf_calibration)
     except CheckpointError as exc:
         print(f"safemimic benchmark: {exc}", file=sys.stderr)
         return 2

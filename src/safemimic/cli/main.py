@@ -16,7 +16,10 @@ from collections.abc import Sequence
 VERBS: dict[str, tuple[str, str]] = {
     "info": ("safemimic.cli.info", "robot joints, sensors and failure modes"),
     "tasks": ("safemimic.cli.tasks", "the registered tasks and their segments"),
-    "record-demo": ("safemimic.cli.record_demo", "perform a task with a simulated human; write a human track"),
+    "record-demo": (
+        "safemimic.cli.record_demo",
+        "perform a task with a simulated human; write a human track",
+    ),
     "parse": ("safemimic.cli.parse", "parse a human track into labelled robot-frame segments"),
     "collect": ("safemimic.cli.collect", "collect safety data in randomized training scenes"),
     "train-sqf": ("safemimic.cli.train_sqf", "train the safety Q-function ensemble"),
@@ -45,7 +48,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not argv or argv[0] in ("-h", "--help") or argv[0] not in VERBS:
         if argv and argv[0] not in ("-h", "--help"):
             parser.print_help(sys.stderr)
-            print(f"\nsafemimic: unknown verb {argv[0]!r}; choose one of: {', '.join(VERBS)}", file=sys.stderr)
+            print(
+                f"\nsafemimic: unknown verb {argv[0]!r}; choose one of: {', '.join(VERBS)}", file=sys.stderr
+            )
             return 2
         parser.print_help()
         return 0

@@ -46,7 +46,7 @@ def run(args: argparse.Namespace) -> int:
     risk = None
     if args.method in ("safemimic", "direct_sqf", "il_all_safe", "il_successful"):
         try:
-            risk = load_risk(args.ckpt)
+            risk = load_risk(args.ckpt, calibration=args.sqf_calibration)
         except CheckpointError as exc:
             print(f"safemimic run: {exc}", file=sys.stderr)
             return 2

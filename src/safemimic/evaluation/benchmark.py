@@ -66,29 +66,27 @@ def run_benchmark(
     t0 = time.perf_counter()
     cells: dict[str, dict[str, list[TrialResult]]] = {}
     for task in config.tasks:
-        for style in config.styles:
-            for layout in config.layouts:
-                key = (
-                    task if (style, layout) == ("default", None) else f"{task}[{style},{layout or 'default'}]"
-                )
-                for method in config.methods:
-                    for k in range(config.trials):
-                        seed = config.seed + k
-                        if progress is not None:
-                            progress(f"{key} {method} trial {k + 1}/{config.trials}")
-                        trial = prepare_trial(task, seed, style=style, layout=layout, cache=config.cache)
-                        result, _ = run_method(method, trial, risk, seed=seed, config=config.exploration)
-                        cells.setdefault(key, {}).setdefault(method, []).append(result)
-                        if on_trial is not None:
-                            on_trial(result)
+        for style, layout in config.variants:
+            key = task if (style, layout) == ("default", None) else f"{task}[{style},{layout or 'default'}]"
+            for method in config.methods:
+                for k in range(config.trials):
+                    seed = config.seed + k
+                    if progress is not None:
+                        progress(f"{key} {method} trial {k + 1}/{config.trials}")
+                    trial = prepare_trial(task, seed, style=style, layout=layout, cache=config.cache)
+                    result, trace = run_method(method, trial, risk, seed=seed, config=config.exploration)
+                    if on_trial is not None:
+                        on_trial(result)
+                    if method.startswith("il_") and not trace.meta.get("il_segments"):
+                        break  # no Place/Open/Close segment in this task: the IL baselines do not apply
+                    cells.setdefault(key, {}).setdefault(method, []).append(result)
     out: dict[str, Any] = {
         "config": {
             "tasks": list(config.tasks),
             "methods": list(config.methods),
             "trials": config.trials,
             "seed": config.seed,
-            "styles": list(config.styles),
-            "layouts": [x or "default" for x in config.layouts],
+            "variants": [[st, lay or "default"] for st, lay in config.variants],
         },
         "wall_time_s": time.perf_counter() - t0,
         "cells": {t: {m: aggregate(rs) for m, rs in ms.items()} for t, ms in cells.items()},

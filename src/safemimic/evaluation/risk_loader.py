@@ -14,8 +14,11 @@ def default_checkpoint_path() -> Path:
     return Path(str(resources.files("safemimic.safety").joinpath("checkpoints", DEFAULT_CHECKPOINT)))
 
 
-def load_risk(path: str | Path | None = None, threads: int = 2) -> Any:
+def load_risk(path: str | Path | None = None, threads: int = 2, calibration: str = "raw") -> Any:
     """A ``SafetyEnsemble`` (``.risks(obs, actions) -> (m, K)``) from ``path`` or the default checkpoint.
+
+    ``calibration``: ``raw`` (the class-weighted network's probabilities: conservative) or ``prior``
+    (the class weighting's prior shift undone, see ``safety/calibration.py``).
 
     Raises ``CheckpointError`` (from ``safemimic.safety.checkpoint``) with what to do when missing/corrupt.
     """
@@ -30,4 +33,16 @@ def load_risk(path: str | Path | None = None, threads: int = 2) -> Any:
             f"no safety checkpoint at {p}: train one with `safemimic collect --out data.h5` then "
             "`safemimic train-sqf --data data.h5 --out sqf.pt`, and pass --ckpt sqf.pt"
         )
-    return load_checkpoint(p).ensemble
+    if calibration not in ("raw", "prior"):
+        raise ValueError(f"calibration must be 'raw' or 'prior', got {calibration!r}")
+    ckpt = load_checkpoint(p)
+    if calibration == "raw":
+        return ckpt.ensemble
+    from safemimic.safety.calibration import PriorCorrected  # noqa: PLC0415
+
+    weights = ckpt.metadata.get("class_weights")
+    if weights is None:
+        raise CheckpointError(
+            f"{p} stores no class weights: it cannot be prior-corrected; use calibration='raw'"
+        )
+    return PriorCorrected(ckpt.ensemble, weights)
