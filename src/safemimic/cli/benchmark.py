@@ -26,6 +26,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
     )
     parser.add_argument(
+        "--sqf-calibration",
+        default="raw",
+        choices=["raw", "prior"],
+        help="raw: class-weighted probabilities (conservative); prior: class-weight prior shift undone",
+    )
+    parser.add_argument(
         "--experiment",
         default="tasks",
         choices=["tasks", "users-envs"],

@@ -158,12 +158,9 @@ class GraspModeSampler:
     ) -> list[GraspCandidate]:
         """Up to ``k`` grasp modes (K-medoids medoids), the closest to ``human_approach`` (3,) first."""
         cands = self.candidates(obs, target_body, target_geom)
-        has_human = human_approach is not None and np.linalg.norm(human_approach) > 1e-9
-        h = (
-            np.asarray(human_approach, dtype=np.float64) / np.linalg.norm(human_approach)
-            if has_human
-            else None
-        )
+        h: np.ndarray | None = None
+        if human_approach is not None and np.linalg.norm(human_approach) > 1e-9:
+            h = np.asarray(human_approach, dtype=np.float64) / np.linalg.norm(human_approach)
         if len(cands) <= k:
             modes = cands
         else:

@@ -31,4 +31,8 @@ def make_task(name: str, config: object = None) -> Task:
 
 def scene_factories() -> dict[str, Callable[[], Scene]]:
     """Task name -> a function building a fresh scene of it (for evaluation-only task transitions)."""
-    return {name: (lambda n=name: make_task(n).build_scene()) for name in TASKS}
+
+    def factory(name: str) -> Callable[[], Scene]:
+        return lambda: make_task(name).build_scene()
+
+    return {name: factory(name) for name in TASKS}
