@@ -1,0 +1,20 @@
+"""The main job runs end to end on the shipped checkpoint and writes its trace and Rerun file."""
+
+from pathlib import Path
+
+from safemimic.cli.main import main
+from safemimic.exploration.trace import Trace
+
+
+def test_demo_end_to_end(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["demo", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "boxing / safemimic" in out and "final success" in out
+    trace = Trace.load(tmp_path / "trace.json")
+    assert trace.of_type("execute") and trace.of_type("grasp_mode")
+    assert (tmp_path / "demo.rrd").stat().st_size > 10_000
+
+
+def test_run_rejects_unknown_task(capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["run", "--task", "juggling"]) == 2
+    assert "unknown task" in capsys.readouterr().err
