@@ -2,17 +2,13 @@
 
 ``SuccessDetector.check(name, robot)`` answers whether the goal called ``name`` (e.g.
 ``place(item, box)``) holds now. ``PredicateSuccess`` maps names to callables of the simulator state (the
-default in simulation); ``VLMSuccessDetector`` asks an OpenAI-compatible VLM about the head-camera image.
+default in simulation); ``VLMSuccessDetector`` asks an OpenAI-compatible VLM about the head-camera image
+through the same client as the VLM labeller.
 """
 
 from __future__ import annotations
 
-import base64
-import io
-import json
-import os
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, Protocol
 
 
@@ -34,74 +30,32 @@ class PredicateSuccess:
         return bool(self.predicates[name]())
 
 
-class SuccessDetectorError(RuntimeError):
-    """The VLM success detector could not get a valid answer."""
-
-
-@dataclass(frozen=True)
-class VLMSuccessConfig:
-    base_url: str | None = None  # default: $SAFEMIMIC_VLM_BASE_URL
-    model: str | None = None  # default: $SAFEMIMIC_VLM_MODEL
-    api_key: str | None = None  # default: $SAFEMIMIC_VLM_API_KEY
-    timeout: float = 30.0  # s per request
-    retries: int = 2
-    image_size: tuple[int, int] = (320, 240)
-
-
 class VLMSuccessDetector:
-    """Asks a VLM behind an OpenAI-compatible chat-completions API whether the goal is achieved.
+    """Asks a VLM whether the goal is achieved, through the labeller's OpenAI-compatible client.
 
-    The image comes from ``render(robot) -> (H, W, 3) uint8`` (the head camera). The answer must be JSON
-    ``{"success": true|false}``; anything else is retried, then raises :class:`SuccessDetectorError`.
+    ``render(robot) -> (H, W, 3) uint8`` gives the head-camera image. The client
+    (``safemimic.video.vlm.VLMClient``: base URL / model / key from ``VLMConfig`` or the
+    ``SAFEMIMIC_VLM_*`` variables, timeouts, bounded retries, answers validated) must answer JSON
+    ``{"success": true|false}``; after the retries it raises ``VLMError``.
     """
 
-    def __init__(self, render: Callable[[Any], Any], config: VLMSuccessConfig | None = None) -> None:
-        from openai import OpenAI  # noqa: PLC0415 - optional at import time
+    SYSTEM = (
+        "You verify a robot's progress from its head camera. Answer only with JSON "
+        '{"success": true} or {"success": false}.'
+    )
 
-        self.config = c = config or VLMSuccessConfig()
-        base_url = c.base_url or os.environ.get("SAFEMIMIC_VLM_BASE_URL")
-        model = c.model or os.environ.get("SAFEMIMIC_VLM_MODEL")
-        if not base_url or not model:
-            raise SuccessDetectorError(
-                "the VLM success detector needs a base URL and a model: set SAFEMIMIC_VLM_BASE_URL and "
-                "SAFEMIMIC_VLM_MODEL (or VLMSuccessConfig)"
-            )
-        self.model = model
-        self.client = OpenAI(
-            base_url=base_url,
-            api_key=c.api_key or os.environ.get("SAFEMIMIC_VLM_API_KEY", "none"),
-            timeout=c.timeout,
-            max_retries=0,
-        )
+    def __init__(self, render: Callable[[Any], Any], config: Any = None) -> None:
+        from safemimic.video.vlm import VLMClient, VLMConfig  # noqa: PLC0415 - needs openai
+
+        self.client = VLMClient(config if config is not None else VLMConfig.from_env())
         self.render = render
 
-    def _image_url(self, robot: Any) -> str:
-        import matplotlib.image  # noqa: PLC0415
-
-        buf = io.BytesIO()
-        matplotlib.image.imsave(buf, self.render(robot), format="png")
-        return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
+    @staticmethod
+    def _validate(answer: dict[str, Any]) -> bool:
+        if not isinstance(answer.get("success"), bool):
+            raise ValueError(f'the answer needs a boolean "success", got {answer!r}')
+        return bool(answer["success"])
 
     def check(self, name: str, robot: Any) -> bool:
-        prompt = (
-            f"You see a robot's head camera. Has the robot achieved the goal '{name}'? "
-            'Answer only with JSON: {"success": true} or {"success": false}.'
-        )
-        content: list[dict[str, Any]] = [
-            {"type": "text", "text": prompt},
-            {"type": "image_url", "image_url": {"url": self._image_url(robot)}},
-        ]
-        last: Exception | None = None
-        for _ in range(self.config.retries + 1):
-            try:
-                messages: Any = [{"role": "user", "content": content}]
-                resp = self.client.chat.completions.create(model=self.model, messages=messages, temperature=0)
-                text = (resp.choices[0].message.content or "").strip()
-                start, end = text.find("{"), text.rfind("}")
-                answer = json.loads(text[start : end + 1])
-                if isinstance(answer.get("success"), bool):
-                    return bool(answer["success"])
-                last = ValueError(f"answer has no boolean 'success': {text!r}")
-            except Exception as exc:  # timeouts, HTTP errors, malformed JSON: retry
-                last = exc
-        raise SuccessDetectorError(f"VLM success check for {name!r} failed after retries: {last}")
+        text = f"Has the robot achieved the goal '{name}'?"
+        return bool(self.client.ask_json(self.SYSTEM, text, [self.render(robot)], self._validate))
