@@ -21,6 +21,7 @@ from safemimic.world.action import (
     MAX_EE_ROTATION,
     MAX_EE_TRANSLATION,
     Action,
+    clip_to_limits,
 )
 from safemimic.world.observation import PROPRIO_DIM, Observation
 from safemimic.world.robot.mujoco_robot import MujocoRobot
@@ -43,16 +44,8 @@ def vector_to_action(a: np.ndarray) -> Action:
         raise ValueError(f"action has non-finite entries: {v.tolist()}")
     if abs(v[9]) >= 0.5:
         return Action.gripper(v[9] > 0)
-    v = np.clip(v, -_HIGH, _HIGH)
+    v = clip_to_limits(np.clip(v, -_HIGH, _HIGH))
     v[9] = 0.0
-    for sl, lim in (
-        (slice(0, 3), MAX_EE_TRANSLATION),
-        (slice(3, 6), MAX_EE_ROTATION),
-        (slice(6, 8), MAX_BASE_TRANSLATION),
-    ):
-        n = np.linalg.norm(v[sl])
-        if n > lim:
-            v[sl] *= lim / n
     return Action(v)
 
 

@@ -33,6 +33,7 @@ from safemimic.world.action import (
     MAX_EE_ROTATION,
     MAX_EE_TRANSLATION,
     Action,
+    clip_to_limits,
 )
 from safemimic.world.observation import PROPRIO_DIM
 
@@ -192,22 +193,6 @@ def gripper_class(action: np.ndarray) -> np.ndarray:
 def encode_motion(action: np.ndarray) -> np.ndarray:
     """(B, 9) float32 regression target: ``a[0:9] / ACTION_SCALE``."""
     return (np.asarray(action, dtype=np.float32)[..., :MOTION_DIM] / ACTION_SCALE).astype(np.float32)
-
-
-def clip_to_limits(v: np.ndarray) -> np.ndarray:
-    """(10,) float64 copy of ``v`` with each motion part scaled back inside the per-action limits
-    (a hair inside, so that ``Action.validate`` never trips on rounding)."""
-    v = np.array(v, dtype=np.float64)
-    for sl, lim in (
-        (slice(0, 3), MAX_EE_TRANSLATION),
-        (slice(3, 6), MAX_EE_ROTATION),
-        (slice(6, 8), MAX_BASE_TRANSLATION),
-    ):
-        n = float(np.linalg.norm(v[sl]))
-        if n > lim:
-            v[sl] *= (lim - 1e-6) / n
-    v[8] = float(np.clip(v[8], -MAX_BASE_ROTATION + 1e-6, MAX_BASE_ROTATION - 1e-6))
-    return v
 
 
 def decode_action(motion: np.ndarray, gripper_logits: np.ndarray) -> Action:

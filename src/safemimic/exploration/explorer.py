@@ -29,11 +29,8 @@ from safemimic.exploration.success import SuccessDetector
 from safemimic.exploration.trace import Trace
 from safemimic.world.action import (
     ACTION_DIM,
-    MAX_BASE_ROTATION,
-    MAX_BASE_TRANSLATION,
-    MAX_EE_ROTATION,
-    MAX_EE_TRANSLATION,
     Action,
+    clip_to_limits,
 )
 from safemimic.world.robot.interface import Robot
 
@@ -110,24 +107,6 @@ class _Stop(Exception):
     """The run's hard cap on actions is reached."""
 
 
-_LIMITS = (
-    (slice(0, 3), MAX_EE_TRANSLATION),
-    (slice(3, 6), MAX_EE_ROTATION),
-    (slice(6, 8), MAX_BASE_TRANSLATION),
-)
-
-
-def clip_action_vector(v: np.ndarray) -> np.ndarray:
-    """Scale each part of a (10,) vector back inside the per-action limits."""
-    v = np.array(v, dtype=np.float64)
-    for sl, lim in _LIMITS:
-        n = np.linalg.norm(v[sl])
-        if n > lim:
-            v[sl] *= lim / n
-    v[8] = np.clip(v[8], -MAX_BASE_ROTATION, MAX_BASE_ROTATION)
-    return v
-
-
 def sample_around(actions: tuple[Action, ...], m: int, sigma: float, rng: np.random.Generator) -> np.ndarray:
     """(m, T, 10): the human sequence plus N(0, sigma) on the motion entries it uses.
 
@@ -150,7 +129,7 @@ def sample_around(actions: tuple[Action, ...], m: int, sigma: float, rng: np.ran
     out = out + noise
     for j in range(m):
         for t in range(base.shape[0]):
-            out[j, t] = clip_action_vector(out[j, t])
+            out[j, t] = clip_to_limits(out[j, t])
     return out
 
 

@@ -35,11 +35,11 @@ from safemimic.safety.training_scenes import ArticulatedScene, NavigationScene, 
 from safemimic.safety.training_scenes.navigation import BASE_RADIUS
 from safemimic.world.action import (
     ACTION_DIM,
-    MAX_BASE_ROTATION,
     MAX_BASE_TRANSLATION,
     MAX_EE_ROTATION,
     MAX_EE_TRANSLATION,
     Action,
+    clip_to_limits,
 )
 from safemimic.world.robot.training_sim import TrainingSim
 
@@ -94,16 +94,7 @@ class PlanStep:
 
 def clip_action(v: np.ndarray) -> Action:
     """An :class:`Action` from (10,) ``v`` with each part scaled into the action limits."""
-    v = np.asarray(v, dtype=np.float64).copy()
-    for sl, lim in (
-        (slice(0, 3), MAX_EE_TRANSLATION),
-        (slice(3, 6), MAX_EE_ROTATION),
-        (slice(6, 8), MAX_BASE_TRANSLATION),
-    ):
-        n = float(np.linalg.norm(v[sl]))
-        if n > lim:
-            v[sl] *= (lim - 1e-6) / n
-    v[8] = float(np.clip(v[8], -MAX_BASE_ROTATION + 1e-6, MAX_BASE_ROTATION - 1e-6))
+    v = clip_to_limits(v)
     if v[9] != 0.0:
         v[:9] = 0.0
         v[9] = 1.0 if v[9] > 0 else -1.0

@@ -31,6 +31,22 @@ MAX_BASE_TRANSLATION = 1.0  # m per action; not in the paper (relative base comm
 MAX_BASE_ROTATION = np.pi / 2  # rad per action; not in the paper.
 
 
+def clip_to_limits(v: np.ndarray) -> np.ndarray:
+    """(10,) float64 copy of ``v`` with each motion part scaled back onto the per-action limits
+    (:meth:`Action.validate` allows 1e-9 for rounding). The gripper entry is kept."""
+    v = np.array(v, dtype=np.float64).reshape(-1)
+    for sl, lim in (
+        (slice(0, 3), MAX_EE_TRANSLATION),
+        (slice(3, 6), MAX_EE_ROTATION),
+        (slice(6, 8), MAX_BASE_TRANSLATION),
+    ):
+        n = float(np.linalg.norm(v[sl]))
+        if n > lim:
+            v[sl] *= lim / n
+    v[8] = float(np.clip(v[8], -MAX_BASE_ROTATION, MAX_BASE_ROTATION))
+    return v
+
+
 class InvalidActionError(ValueError):
     """An action vector that the robot cannot execute; the message says what to change."""
 
