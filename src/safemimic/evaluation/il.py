@@ -51,6 +51,7 @@ from safemimic.exploration.explorer import (
 )
 from safemimic.exploration.risk import RiskModel, ZeroRisk
 from safemimic.exploration.trace import Trace
+from safemimic.safety.checkpoint import atomic_torch_save
 from safemimic.safety.dataset import SafetyDataset
 from safemimic.world.action import Action, InvalidActionError
 from safemimic.world.observation import Observation
@@ -410,10 +411,7 @@ def train_il(
             "train_seconds": time.perf_counter() - t0,
             "state_dict": model.state_dict(),
         }
-        tmp = path.with_suffix(".pt.tmp")
-        torch.save(payload, tmp)
-        os.replace(tmp, path)
-        return path
+        return atomic_torch_save(payload, path)
     finally:
         torch.set_num_threads(previous)
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import pickle
 import warnings
 import zipfile
@@ -36,6 +35,7 @@ from tqdm import tqdm
 from safemimic.memory.augment import AugmentConfig, augment, quat_to_matrix
 from safemimic.memory.dataset import GRASP, MemoryRecord
 from safemimic.memory.model import ACTION_SCALE, MemoryConfig, MemoryNet, TextEmbedder, matrix_to_rot6d
+from safemimic.safety.checkpoint import atomic_torch_save
 
 CHECKPOINT_FORMAT = "safemimic-policy-memory"
 CHECKPOINT_VERSION = 1
@@ -228,13 +228,7 @@ def save_memory(
         "text_encoder": str(getattr(embedder.encoder, "name", type(embedder.encoder).__name__)),
         "metadata": _plain(metadata or {}),
     }
-    tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
-    try:
-        torch.save(payload, tmp)
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return out
+    return atomic_torch_save(payload, out)
 
 
 class LoadedMemory(NamedTuple):

@@ -110,6 +110,11 @@ def save_checkpoint(
         "torch_version": str(torch.__version__),  # a TorchVersion object would not load safely
         "metadata": _plain(metadata or {}, "metadata"),
     }
+    return atomic_torch_save(payload, out)
+
+
+def atomic_torch_save(payload: dict[str, Any], out: Path) -> Path:
+    """``torch.save`` to a temporary file beside ``out``, then rename: a crash never leaves half a file."""
     tmp = out.with_name(f".{out.name}.tmp{os.getpid()}")
     try:
         torch.save(payload, tmp)
