@@ -77,30 +77,6 @@ STYLES: dict[str, HumanStyle] = {
 }
 
 
-# Left arm (joints 1-7, rad) folded down beside and behind the torso. The world's TUCK_LEFT leaves the
-# left elbow 0.40 m ahead of the base centre at 0.56-0.66 m height, where it hits any table the right arm
-# works on; this posture (found by a random search for the smallest forward extent without contacts)
-# keeps every left-arm geom behind x = 0 and within y = 0.28 m. Deviation until the world adopts it.
-LEFT_ARM_FOLDED = (-1.0618, 0.8913, 3.7289, 1.2108, -0.7193, -0.8211, 0.6882)
-
-
-def fold_left_arm(robot: MujocoRobot) -> None:
-    """Move the inactive left arm to :data:`LEFT_ARM_FOLDED` right after ``robot.reset`` (monitor off)."""
-    import mujoco
-
-    m, d = robot.model, robot.data
-    for i, q in enumerate(LEFT_ARM_FOLDED, start=1):
-        j = f"arm_left_{i}_joint"
-        d.qpos[m.joint(j).qposadr[0]] = q
-        d.ctrl[m.actuator(j).id] = q
-    mujoco.mj_forward(m, d)
-    robot.monitor.enabled = False
-    robot.hold(0.2)
-    robot.monitor.enabled = True
-    robot.monitor.reset()
-    robot.time_in_actions = 0.0
-
-
 class Task(ABC):
     """A multi-step mobile-manipulation task. Subclasses set ``name``, ``gap`` and implement the rest."""
 
@@ -144,9 +120,8 @@ class Task(ABC):
         """Attach per-substep trackers (e.g. the whiteboard ink) to ``robot``."""
 
     def reset(self, robot: MujocoRobot, seed: int | None = None) -> None:
-        """Reset the robot (left arm folded behind, see :func:`fold_left_arm`) and the task's trackers."""
+        """Reset the robot (its reset folds the left arm behind the torso) and the task's trackers."""
         robot.reset(seed)
-        fold_left_arm(robot)
         self.reset_trackers(robot)
 
     def reset_trackers(self, robot: MujocoRobot) -> None:  # noqa: B027 - optional hook
