@@ -23,25 +23,13 @@ import torch
 
 from safemimic.safety.dataset import SafetyDataset, SafetyDatasetWriter
 from safemimic.safety.model import SafetyEnsemble, SafetyModelConfig, group_points
-from safemimic.safety.synthetic import synthetic_episode
+from safemimic.safety.synthetic import synthetic_episode, synthetic_observation
 from safemimic.safety.train import TrainConfig, train_ensemble
 from safemimic.world.observation import Observation
 
 
 def observation(seed: int, num_points: int) -> Observation:
-    ep = synthetic_episode(seed, num_pairs=1, num_points=num_points)
-    p = ep.proprio[0]
-    return Observation(
-        points=ep.points[0],
-        points_valid=num_points,
-        ee_pose=p[0:7].astype(np.float64),
-        gripper_opening=float(p[7]),
-        wrench=np.zeros(6),
-        ft_bin=int(np.argmax(p[8:14])),
-        joint_positions=p[14:22].astype(np.float64),
-        base_pose=np.zeros(3),
-        time=0.0,
-    )
+    return synthetic_observation(seed, num_points)
 
 
 def timings(fn: Callable[[int], object], n: int, warmup: int = 3) -> np.ndarray:

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from safemimic.safety.dataset import SafetyDatasetWriter
 from safemimic.safety.model import SafetyModelConfig
-from safemimic.safety.synthetic import synthetic_episode
+from safemimic.safety.synthetic import synthetic_episode, synthetic_observation
 from safemimic.world.observation import Observation
 
 NUM_POINTS = 64  # tiny clouds: the tests check logic, not capacity
@@ -35,19 +33,7 @@ def tiny_config(**overrides: object) -> SafetyModelConfig:
 
 def make_observation(seed: int = 0, num_points: int = NUM_POINTS, valid: int | None = None) -> Observation:
     """An Observation of a synthetic wall scene."""
-    ep = synthetic_episode(seed, num_pairs=1, num_points=num_points)
-    p = ep.proprio[0]
-    return Observation(
-        points=ep.points[0],
-        points_valid=num_points if valid is None else valid,
-        ee_pose=p[0:7].astype(np.float64),
-        gripper_opening=float(p[7]),
-        wrench=np.zeros(6),
-        ft_bin=int(np.argmax(p[8:14])),
-        joint_positions=p[14:22].astype(np.float64),
-        base_pose=np.zeros(3),
-        time=0.0,
-    )
+    return synthetic_observation(seed, num_points, valid)
 
 
 def write_synthetic(

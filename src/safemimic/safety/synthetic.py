@@ -16,7 +16,7 @@ import numpy as np
 from safemimic.safety.dataset import Episode
 from safemimic.world.action import ACTION_DIM
 from safemimic.world.failure_mode import NUM_FAILURE_MODES, FailureMode
-from safemimic.world.observation import ARM_DOF, NUM_FT_BINS, PROPRIO_DIM
+from safemimic.world.observation import ARM_DOF, NUM_FT_BINS, PROPRIO_DIM, Observation
 
 NEAR_WALL = 0.75  # m
 FORWARD = 0.03  # m
@@ -69,4 +69,21 @@ def synthetic_episode(seed: int, num_pairs: int = 8, num_points: int = 1024) -> 
         proprio=proprio,
         action=action,
         labels=labels,
+    )
+
+
+def synthetic_observation(seed: int = 0, num_points: int = 1024, valid: int | None = None) -> Observation:
+    """An :class:`Observation` of the first state of ``synthetic_episode(seed)`` (``valid`` real points)."""
+    ep = synthetic_episode(seed, num_pairs=1, num_points=num_points)
+    p = ep.proprio[0]
+    return Observation(
+        points=ep.points[0],
+        points_valid=num_points if valid is None else valid,
+        ee_pose=p[0:7].astype(np.float64),
+        gripper_opening=float(p[7]),
+        wrench=np.zeros(6),
+        ft_bin=int(np.argmax(p[8:14])),
+        joint_positions=p[14:22].astype(np.float64),
+        base_pose=np.zeros(3),
+        time=0.0,
     )
