@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from safemimic.tasks.scenes.whiteboard import ink_tracker_of
+from safemimic.world.frames import world_to_base
 
 PAD_GEOMS = ("gripper_right_left_finger_pad", "gripper_right_right_finger_pad")
 
@@ -38,10 +39,7 @@ def base_pose(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
 
 def to_base_frame(model: mujoco.MjModel, data: mujoco.MjData, p: np.ndarray) -> np.ndarray:
     """World point ``p`` (3,) in the robot base frame (x forward, y left)."""
-    x, y, yaw = base_pose(model, data)
-    c, s = np.cos(yaw), np.sin(yaw)
-    d = np.asarray(p, dtype=np.float64) - np.array([x, y, 0.0])
-    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+    return world_to_base(p, base_pose(model, data))
 
 
 def entity_position(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> np.ndarray:

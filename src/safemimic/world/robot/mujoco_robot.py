@@ -18,6 +18,7 @@ import numpy as np
 from safemimic.world.action import Action
 from safemimic.world.control.ik import ArmIK, IKConfig, IKResult
 from safemimic.world.failures.monitor import ActionSafety, Monitor, MonitorConfig
+from safemimic.world.frames import base_rotation, world_to_base
 from safemimic.world.model import WorldConfig, WorldModel, build_world
 from safemimic.world.observation import Observation
 from safemimic.world.robot.interface import ActionOutcome, JointState
@@ -166,11 +167,9 @@ class MujocoRobot:
     def ee_pose(self) -> np.ndarray:
         """(7,) measured tool pose in the base frame: position, quaternion wxyz."""
         d = self.data
-        x, y, yaw = d.qpos[self._base_q]
-        c, s = np.cos(yaw), np.sin(yaw)
-        rot_b = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
-        p = rot_b.T @ (d.site_xpos[self._site] - np.array([x, y, 0.0]))
-        r = rot_b.T @ d.site_xmat[self._site].reshape(3, 3)
+        base = d.qpos[self._base_q]
+        p = world_to_base(d.site_xpos[self._site], base)
+        r = base_rotation(float(base[2])).T @ d.site_xmat[self._site].reshape(3, 3)
         q = np.zeros(4)
         mujoco.mju_mat2Quat(q, r.reshape(-1))
         return np.concatenate([p, q])

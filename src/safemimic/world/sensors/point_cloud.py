@@ -16,6 +16,7 @@ import fpsample
 import mujoco
 import numpy as np
 
+from safemimic.world.frames import world_to_base
 from safemimic.world.robot.figures import load_figures
 from safemimic.world.robot.tiago import ROBOT_GROUP
 
@@ -135,12 +136,8 @@ class DepthCamera:
         geom = grid.geomid[keep].copy()
         rng_dist = depth[keep] / grid.cos[keep]
         world = pos + dirs[keep] * rng_dist[:, None]  # (P, 3)
-        x, y, yaw = data.qpos[self._base_x], data.qpos[self._base_y], data.qpos[self._base_yaw]
-        cy, sy = np.cos(yaw), np.sin(yaw)
-        rel = world - np.array([x, y, 0.0])
-        base = np.stack(
-            [cy * rel[:, 0] + sy * rel[:, 1], -sy * rel[:, 0] + cy * rel[:, 1], rel[:, 2]], axis=1
-        )
+        base_pose = (data.qpos[self._base_x], data.qpos[self._base_y], data.qpos[self._base_yaw])
+        base = world_to_base(world, np.asarray(base_pose))
         lo, hi = np.asarray(workspace[0]), np.asarray(workspace[1])
         inside = np.all((base >= lo) & (base <= hi), axis=1)
         cloud = downsample(base[inside], c.num_points, rng, body[inside])
