@@ -41,6 +41,7 @@ from safemimic.world.action import (
     Action,
     clip_to_limits,
 )
+from safemimic.world.frames import base_rotation, world_to_base
 from safemimic.world.robot.training_sim import TrainingSim
 
 
@@ -244,16 +245,10 @@ class ScriptedPlanner(ABC):
         return self.sim.data.qpos[self._base_q].copy()
 
     def to_base(self, p_world: np.ndarray) -> np.ndarray:
-        x, y, yaw = self.base_pose()
-        c, s = np.cos(yaw), np.sin(yaw)
-        d = np.asarray(p_world) - np.array([x, y, 0.0])
-        return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+        return world_to_base(p_world, self.base_pose())
 
     def rot_to_base(self, r_world: np.ndarray) -> np.ndarray:
-        yaw = self.base_pose()[2]
-        c, s = np.cos(yaw), np.sin(yaw)
-        rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        return rz.T @ r_world
+        return base_rotation(float(self.base_pose()[2])).T @ r_world
 
     def gripper_closed(self) -> bool:
         """Whether the fingers are commanded/near closed (opening below the middle of their travel)."""
