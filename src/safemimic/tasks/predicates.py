@@ -13,7 +13,9 @@ import mujoco
 import numpy as np
 
 from safemimic.tasks.scenes.whiteboard import ink_tracker_of
+from safemimic.world.failures.monitor import pad_contact_bodies
 from safemimic.world.frames import world_to_base
+from safemimic.world.robot.tiago import ROBOT_GROUP
 
 PAD_GEOMS = ("gripper_right_left_finger_pad", "gripper_right_right_finger_pad")
 
@@ -55,15 +57,9 @@ def entity_position(model: mujoco.MjModel, data: mujoco.MjData, name: str) -> np
 
 def pads_touching(model: mujoco.MjModel, data: mujoco.MjData, body: int) -> int:
     """Number of the right gripper's finger pads in contact with body id ``body`` (0..2)."""
-    pads = {model.geom(p).id for p in PAD_GEOMS}
-    touching: set[int] = set()
-    for a, b in data.contact.geom[: data.ncon]:
-        a, b = int(a), int(b)
-        if a in pads and model.geom_bodyid[b] == body:
-            touching.add(a)
-        elif b in pads and model.geom_bodyid[a] == body:
-            touching.add(b)
-    return len(touching)
+    pads = np.zeros(model.ngeom, dtype=bool)
+    pads[[model.geom(p).id for p in PAD_GEOMS]] = True
+    return pad_contact_bodies(data, pads, model.geom_group == ROBOT_GROUP, model.geom_bodyid).get(body, 0)
 
 
 @dataclass(frozen=True)

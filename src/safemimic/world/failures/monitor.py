@@ -18,6 +18,20 @@ from safemimic.world.model import WorldModel
 from safemimic.world.sensors.force_torque import WristForceTorque
 
 
+def pad_contact_bodies(
+    data: mujoco.MjData, pads: np.ndarray, robot: np.ndarray, body_of: np.ndarray
+) -> dict[int, int]:
+    """Body id -> number of pads (geoms where the (ngeom,) mask ``pads`` is set) touching it, over the
+    contacts of ``data`` with non-robot geoms (``robot`` mask); ``body_of`` (ngeom,) maps geoms to bodies."""
+    out: dict[int, set[int]] = {}
+    for a, b in data.contact.geom[: data.ncon]:
+        if pads[a] and not robot[b]:
+            out.setdefault(int(body_of[b]), set()).add(int(a))
+        elif pads[b] and not robot[a]:
+            out.setdefault(int(body_of[a]), set()).add(int(b))
+    return {k: len(v) for k, v in out.items()}
+
+
 @dataclass(frozen=True)
 class MonitorConfig:
     hinge_margin: float = 0.02  # rad from a joint's end counts as a joint-limit violation
@@ -102,14 +116,7 @@ class Monitor:
     def pad_contact_bodies(self, data: mujoco.MjData) -> dict[int, int]:
         """Scene body id -> number of active-arm pads touching it (0..2)."""
         gi = self.world.geoms
-        g = data.contact.geom[: data.ncon]
-        out: dict[int, set[int]] = {}
-        for a, b in g:
-            if gi.pads[a] and not gi.robot[b]:
-                out.setdefault(int(gi.body_of[b]), set()).add(int(a))
-            elif gi.pads[b] and not gi.robot[a]:
-                out.setdefault(int(gi.body_of[a]), set()).add(int(b))
-        return {k: len(v) for k, v in out.items()}
+        return pad_contact_bodies(data, gi.pads, gi.robot, gi.body_of)
 
     def on_gripper_closed(self, data: mujoco.MjData) -> int:
         """After closing: hold the body touched by both pads (else nothing). Returns its id or -1."""
