@@ -7,7 +7,7 @@ import pytest
 
 from safemimic.tasks import TASKS, make_task, run_strategy
 
-NOT_YET_FEASIBLE = {"load_oven": "door opening by a short pull loses the handle grasp; strategy being tuned"}
+NOT_YET_FEASIBLE: dict[str, str] = {}
 
 
 @pytest.mark.parametrize("name", list(TASKS))

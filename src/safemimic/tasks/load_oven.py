@@ -2,11 +2,16 @@
 
 Embodiment gap: the oven cavity is 20 cm high. The human grasps the item top-down; TIAGo's palm and
 wrist sit above a top-down grasp point and hit the cavity's ceiling while sliding the item in (arm
-collision). A side grasp at item height slides in. The bottom-hinged door is opened by pulling its handle
-(wrist rolled -90 degrees so the fingers close vertically on the bar) past ~20 degrees and letting it fall
-open; it is closed by lifting its free edge back up with the closed gripper: after placing the item the
-human steps back from the open door (0.16 m), reaches under it with the closed hand and pushes it shut,
-three segments (``navigate_to``, ``reach_for_and_grasp``, ``close`` the oven) as the parser sees them.
+collision). A side grasp (2 cm above the item's centre, so that the forearm clears the open door lying
+level with the cavity floor) slides in.
+
+The bottom-hinged door is opened by taking its bar handle with the wrist rolled -90 degrees (fingers
+closing vertically on the bar) and lowering the door along the bar's arc, the hand pitching 40 degrees
+down on the way and letting go 3 degrees above the door's stop, then backing out along its approach
+axis. It is closed by lifting it back up from below with the closed gripper: after placing the item
+the human steps back from the open door, slides the closed hand under the handle bar and lifts it along
+its arc; the last few degrees (where the bar barely rises) the fingertips push the door's face shut.
+Three segments (``navigate_to``, ``reach_for_and_grasp``, ``close`` the oven) as the parser sees them.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import numpy as np
 from safemimic.tasks.base import STYLES, EmbodimentGap, HumanStyle, Segment, Task
 from safemimic.tasks.predicates import BaseNear, Grasped, InRegion, JointOpened, LiftedAndHeld, ToolNear
 from safemimic.tasks.scenes.common import HomeScene, add_item, add_table
-from safemimic.tasks.scenes.oven import add_oven
+from safemimic.tasks.scenes.oven import DOOR_RANGE, add_oven, door_hinge, handle_axis
 from safemimic.tasks.strategy import (
     SIDE,
     TOP_DOWN,
@@ -46,7 +51,10 @@ class LoadOvenConfig:
     table_height: float = 0.6
     item_xy: tuple[float, float] = (1.35, -0.95)
     item_half: tuple[float, float, float] = (0.025, 0.025, 0.04)
-    pull: float = 0.09  # m the handle is pulled before the door falls open
+    release_angle: float = 1.45  # rad: the door is lowered this far holding the handle, then let go
+    release_pitch: float = 0.7  # rad the hand pitches down (about y) while lowering the door
+    close_angle: float = 0.1  # rad: the lift from below ends here, the fingertips push it shut
+    arc_steps: int = 16  # hand motions along the handle's arc (each way)
     open_fraction: float = 0.8  # of the 1.5 rad range
 
 
@@ -88,7 +96,11 @@ class LoadOven(Task):
     @property
     def _hinge(self) -> np.ndarray:
         c = self.config
-        return np.array([c.oven_front_x - 0.01, c.oven_center_y, c.counter_height])
+        return door_hinge(c.oven_front_x, c.oven_center_y, c.counter_height)
+
+    def _handle_at(self, angle: float) -> np.ndarray:
+        c = self.config
+        return handle_axis(c.oven_front_x, c.oven_center_y, c.counter_height, angle)
 
     def segments(self) -> tuple[Segment, ...]:
         c = self.config
@@ -114,39 +126,59 @@ class LoadOven(Task):
         )
 
     def _open(self) -> list[Step]:
-        hx, hy, hz = self._hinge
-        handle = (hx - 0.05, hy, hz + 0.21)
-        q = rolled(SIDE, -np.pi / 2)
-        return [
+        c = self.config
+        h0 = self._handle_at(0.0)
+        steps: list[Step] = [
             ReachTo(0, CARRY, SIDE, frame="base"),
-            BaseTo(0, handle[0] - 0.6, hy + 0.2),
-            ReachTo(1, (handle[0] - 0.08, hy, handle[2]), q),
+            BaseTo(0, float(h0[0]) - 0.7, float(h0[1]) + 0.3),
+            ReachTo(1, (float(h0[0]) - 0.08, float(h0[1]), float(h0[2])), rolled(SIDE, -np.pi / 2)),
             MoveHand(1, (0.08, 0.0, 0.0)),
             Grip(1, True, "oven"),
-            MoveHand(2, (-self.config.pull, 0.0, -0.02), max_step=0.02),
-            Grip(2, False),
-            MoveHand(2, (-0.06, 0.0, 0.04)),
-            Wait(2, 1.5),
         ]
+        # Lower the door along the bar's arc holding the bar (the door's weight opens it past the
+        # detent; the hand controls it all the way instead of letting it fall), the hand pitching 40
+        # degrees down on the way (keeps the wrist's joint 6 within range; the bar turns between the
+        # pads). Let go 3 degrees above the stop, the hand backs out along its approach axis.
+        angles = np.linspace(0.0, c.release_angle, c.arc_steps + 1)
+        pitch = np.linspace(0.0, c.release_pitch, c.arc_steps + 1)
+        for k in range(c.arc_steps):
+            d = self._handle_at(float(angles[k + 1])) - self._handle_at(float(angles[k]))
+            steps.append(
+                MoveHand(
+                    2,
+                    (float(d[0]), float(d[1]), float(d[2])),
+                    rotation=(0.0, float(pitch[k + 1] - pitch[k]), 0.0),
+                    max_step=0.03,
+                )
+            )
+        # 10 cm back along the pitched approach axis (cos, 0, -sin)
+        back = (-0.1 * float(np.cos(c.release_pitch)), 0.0, 0.1 * float(np.sin(c.release_pitch)))
+        steps += [Grip(2, False), MoveHand(2, back), MoveHand(2, (0.0, 0.0, 0.05)), Wait(2, 0.5)]
+        return steps
 
     def _close(self) -> list[Step]:
-        hx, hy, hz = self._hinge
-        r = 0.18  # push point on the door's outer face, from the hinge
+        c = self.config
+        h0 = self._handle_at(0.0)
+        hi = DOOR_RANGE[1]
+        # the closed hand's fingers 3 cm under the bar (1 cm towards the robot): they lift the door by
+        # its handle, which gravity keeps on them past the detent and which stays 4 cm in front of the
+        # hinge, so a push from below turns the door shut all the way
+        under = np.array([-0.01, 0.0, -0.03])
+        start = self._handle_at(hi) + under
         steps: list[Step] = [
             ReachTo(8, CARRY, SIDE, frame="base"),
-            BaseTo(8, hx - 0.75, hy + 0.2),
+            BaseTo(8, float(h0[0]) - 0.85, float(h0[1]) + 0.2),
+            ReachTo(9, (float(start[0]) - 0.12, float(start[1]), float(start[2])), SIDE),
+            Grip(9, True),  # close the hand in front of the open door, then slide it under the handle
+            HandTo(9, (float(start[0]), float(start[1]), float(start[2]))),
         ]
-        # fingertips under the open door, then up along the arc (tool 4 cm outside the door face)
-        for k, th in enumerate(np.linspace(1.45, 0.05, 8)):
-            p = (hx - (r + 0.0) * np.sin(th) - 0.05 * np.cos(th), hy, hz + r * np.cos(th) - 0.05 * np.sin(th))
-            steps.append(
-                HandTo(10, (float(p[0]), float(p[1]), float(p[2])), max_step=0.02)
-                if k
-                else ReachTo(9, (float(p[0]), float(p[1]), float(p[2]) - 0.03), SIDE)
-            )
-            if not k:
-                steps.append(Grip(9, True))  # close the hand under the door
-        steps.append(MoveHand(10, (-0.1, 0.0, 0.0)))
+        for th in np.linspace(hi, c.close_angle, c.arc_steps + 1)[1:]:
+            p = self._handle_at(float(th)) + under
+            steps.append(HandTo(10, (float(p[0]), float(p[1]), float(p[2])), max_step=0.03))
+        # near closed the bar rises little per radian: the fingertips (2.5 cm ahead of the tool point)
+        # push the door's face the rest of the way, stopping 5 mm short of the closed face
+        steps.append(HandTo(10, (float(self._hinge[0]) - 0.03, float(p[1]), float(p[2]))))
+        steps.append(MoveHand(10, (-0.1, 0.0, -0.03)))
         return steps
 
     def _load(self, grasp: str, st: HumanStyle) -> list[Step]:
@@ -155,13 +187,16 @@ class LoadOven(Task):
         fx, fy, h = c.oven_front_x, c.oven_center_y, c.counter_height
         place = np.array([fx + 0.15, fy])
         if grasp == "side":
-            zc = c.table_height + c.item_half[2] + st.grasp_height
+            # grasped 2 cm above its centre: the forearm (4.5 cm radius about the wrist) then clears the
+            # open door, which lies level with the cavity floor, while the item is set down
+            up = c.item_half[2] / 2
+            zc = c.table_height + c.item_half[2] + up + st.grasp_height
             g: list[Step] = [
                 BaseTo(3, ix - 0.55, iy + 0.2),
                 ReachTo(4, (ix - 0.1, iy, zc), SIDE),
                 MoveHand(4, (0.1, 0.0, 0.0)),
             ]
-            hold_z, quat = h + 0.02 + c.item_half[2] + 0.02, SIDE
+            hold_z, quat = h + 0.02 + c.item_half[2] + up + 0.02, SIDE
         else:
             gz = c.table_height + 2 * c.item_half[2] - 0.025 + st.grasp_height
             g = [
