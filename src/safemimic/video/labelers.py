@@ -100,6 +100,13 @@ class GeometricLabelerConfig:
             a grasp-to-release segment to be a place rather than a pick.
         wipe_min_amplitude: hysteresis (m) of a wiping stroke turning point.
         wipe_min_extrema: number of turning points that make a wipe.
+        radial_fraction: open/close is read from the part-to-body distance when that distance
+            changes by at least this fraction of the part's displacement, else from the part's
+            distance to its rest position (see :meth:`GeometricLabeler._open_or_close`).
+        end_window: frames outside a manipulation segment (before its start, after its end) over
+            which the part's position before and after the motion is a median; also the number of
+            first detections that give the part's rest position.
+        inner_window: frames inside the segment added to those medians.
     """
 
     facing_weight: float = 0.5
@@ -107,6 +114,9 @@ class GeometricLabelerConfig:
     place_min_displacement: float = 0.10
     wipe_min_amplitude: float = 0.04
     wipe_min_extrema: int = 4
+    radial_fraction: float = 0.5
+    end_window: int = 15
+    inner_window: int = 3
 
 
 class GeometricLabeler:
@@ -120,8 +130,10 @@ class GeometricLabeler:
     * grasping: ``reach_for_and_grasp`` the object in contact at the end (the parser's contact
       object, else the object nearest to the wrist at the last frame).
     * manipulation, articulated held object: ``open`` if the part (handle) moves away from the
-      object's body (distance part-body grows), ``close`` if it moves toward it; without part
-      detections the wrist stands in for the part.
+      object's body (distance part-body grows), ``close`` if it moves toward it; when the part moves
+      mostly around the body's centre instead (a lever), ``open`` if it moves away from its rest
+      position (where it was first detected), ``close`` if it comes back; without part detections
+      the wrist stands in for the part.
     * manipulation, free held object: an oscillating wrist -> ``wipe [surface] with [held]`` where
       the surface is the object nearest to the tool during the strokes; a segment that ends with the
       release of an object that moved (or was already held when the segment began) ->
@@ -199,14 +211,44 @@ class GeometricLabeler:
         return Label(Verb.PICK, (name,))
 
     def _open_or_close(self, ctx: ParseContext, obj: int, s: int, e: int) -> Verb:
-        view = ctx.view
+        """``open`` or ``close`` for the articulated object ``obj`` moved over frames ``[s, e)``.
+
+        The part (handle) positions before and after the motion are medians over ``end_window`` frames
+        reaching out of the segment (the part rests while nobody touches it) and ``inner_window``
+        frames into it, all in W (m). Two cues:
+
+        * body cue: the part-to-body distance (detection box centre) grows (open) or shrinks
+          (close). Decisive when the change is at least ``radial_fraction`` of the part's
+          displacement: a drawer, a door swinging away from its cabinet.
+        * rest cue, otherwise (the part moves about the body centre, e.g. a lever on a pivot near the
+          centre of its detection box): open when the part ends farther from its rest position (the
+          median of its first ``end_window`` detections in the track: a demonstration starts with
+          the objects at rest) than it started, close when it comes back towards it.
+
+        Without part detections the wrist stands in for the handle and only the body cue is used.
+        """
+        cfg, view = self.config, ctx.view
+        n = ctx.track.num_frames
         body = view.positions[obj]
         part = view.parts[obj]
-        if not np.all(np.isfinite(part[[s, e - 1]])):
+        has_part = bool(np.all(np.isfinite(part[[s, e - 1]])))
+        if not has_part:
             part = view.wrist  # no part detections: the hand stands in for the handle
-        d0 = float(np.linalg.norm(part[s] - body[s]))
-        d1 = float(np.linalg.norm(part[e - 1] - body[e - 1]))
-        return Verb.OPEN if d1 >= d0 else Verb.CLOSE
+        w_out, w_in = cfg.end_window, cfg.inner_window
+        before = slice(max(0, s - w_out), min(e, s + w_in))
+        after = slice(max(s, e - w_in), min(n, e + w_out))
+        p0, p1 = np.median(part[before], axis=0), np.median(part[after], axis=0)
+        b0, b1 = np.median(body[before], axis=0), np.median(body[after], axis=0)
+        d0, d1 = float(np.linalg.norm(p0 - b0)), float(np.linalg.norm(p1 - b1))
+        moved = float(np.linalg.norm(p1 - p0))
+        if not has_part or abs(d1 - d0) >= cfg.radial_fraction * moved:
+            return Verb.OPEN if d1 >= d0 else Verb.CLOSE
+        raw = ctx.track.object_part_positions
+        assert raw is not None  # has_part
+        seen = raw[obj][np.all(np.isfinite(raw[obj]), axis=1)]
+        rest = np.median(seen[:w_out], axis=0)
+        r0, r1 = float(np.linalg.norm(p0 - rest)), float(np.linalg.norm(p1 - rest))
+        return Verb.OPEN if r1 >= r0 else Verb.CLOSE
 
     def _surface(self, ctx: ParseContext, tool: int, s: int, e: int) -> int | None:
         """Object nearest (box distance, median over the strokes) to the tool, excluding the tool."""
