@@ -1,5 +1,9 @@
 """``fill_pot``: pick the saucepan from the counter, place it in the sink and toggle the faucet on.
 
+Segments: navigate to the saucepan, grasp it by its handle, pick it, carry it to the sink, place it
+in the basin, step to the faucet, bring the fist to its lever and push the lever on (``open faucet``:
+the faucet joint past ``FAUCET_ON``).
+
 Embodiment gap: the human holds the saucepan by its handle (the hand 20 cm from the pot's centre) and
 lowers it into the basin. Held that way by TIAGo++, whose palm is 13 cm behind the finger pads, the
 gripper and wrist end up below the counter top outside the basin: they hit the sink's front edge (arm
@@ -11,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from safemimic.tasks.base import STYLES, EmbodimentGap, HumanStyle, Segment, Task
-from safemimic.tasks.predicates import BaseNear, Grasped, InRegion, JointAbove, LiftedAndHeld
+from safemimic.tasks.predicates import BaseNear, Grasped, InRegion, JointAbove, LiftedAndHeld, ToolNear
 from safemimic.tasks.scenes.common import HomeScene
 from safemimic.tasks.scenes.kitchen import FAUCET_ON, add_saucepan, add_sink_counter
 from safemimic.tasks.strategy import SIDE, TOP_DOWN, BaseTo, Grip, HandTo, MoveHand, ReachTo, Step
@@ -97,10 +101,14 @@ class FillPot(Task):
                     released=True,
                 ),
             ),
+            Segment(Verb.NAVIGATE_TO, ("faucet",), BaseNear("counter_faucet_lever")),
+            Segment(Verb.REACH_FOR_AND_GRASP, ("faucet",), ToolNear("counter_faucet", 0.06)),
             Segment(Verb.OPEN, ("faucet",), JointAbove("counter_faucet_joint", FAUCET_ON)),
         )
 
     def _faucet_steps(self, seg: int) -> list[Step]:
+        """Segments ``seg`` (step to the faucet), ``seg + 1`` (fist to the lever) and ``seg + 2`` (push
+        the lever on, then take the hand back)."""
         c = self.config
         fx = self._basin_center_x + c.basin_half[0] + 0.07
         fy = c.basin_center_y - c.basin_half[1] + 0.03
@@ -108,11 +116,11 @@ class FillPot(Task):
         return [
             ReachTo(seg, (0.45, -0.2, 1.0), SIDE, frame="base"),
             BaseTo(seg, fx - 0.75, fy + 0.2),
-            Grip(seg, True),
-            HandTo(seg, (fx - 0.06, fy, fz + 0.05)),
-            HandTo(seg, (fx - 0.04, fy, fz)),
-            HandTo(seg, (fx + 0.015, fy, fz), max_step=0.02),
-            HandTo(seg, (fx - 0.08, fy, fz + 0.05)),
+            Grip(seg + 1, True),
+            HandTo(seg + 1, (fx - 0.06, fy, fz + 0.05)),
+            HandTo(seg + 1, (fx - 0.04, fy, fz)),
+            HandTo(seg + 2, (fx + 0.015, fy, fz), max_step=0.02),
+            HandTo(seg + 2, (fx - 0.08, fy, fz + 0.05)),
         ]
 
     def human_strategy(self, style: HumanStyle | None = None) -> list[Step]:
