@@ -7,8 +7,11 @@ import pytest
 
 from safemimic.cli.main import main
 from safemimic.demos import DemoConfig, record_demo
-from safemimic.tasks import TASKS
+from safemimic.demos.generator import ground_truth_segments
+from safemimic.demos.human import HumanFrame
+from safemimic.tasks import TASKS, make_task
 from safemimic.tasks.shelving import LAYOUTS, Shelving
+from safemimic.video.segment import SegmentType, Verb
 from safemimic.video.track import HumanTrack, TrackNoise
 
 CLEAN = DemoConfig(noise=TrackNoise())
@@ -18,12 +21,43 @@ CLEAN = DemoConfig(noise=TrackNoise())
 def test_demo_has_ground_truth_segments(name):
     tr = record_demo(name, seed=0, config=CLEAN)
     gt = tr.ground_truth
-    from safemimic.tasks import make_task
-
     assert [s.label.text for s in gt] == [s.label.text for s in make_task(name).segments()]
-    assert gt[0].start_frame == 0 and gt[-1].end_frame == tr.num_frames
-    assert all(a.end_frame == b.start_frame for a, b in zip(gt[:-1], gt[1:], strict=True))
+    assert gt[0].start_frame >= 0 and gt[-1].end_frame <= tr.num_frames
+    assert all(s.start_frame < s.end_frame for s in gt)
+    assert all(a.end_frame <= b.start_frame for a, b in zip(gt[:-1], gt[1:], strict=True))
     assert tr.contact.max() == 1.0 and tr.fps == 30.0
+    # boundaries sit on the human's motion and contact events (clean track: exact)
+    hip_step = np.linalg.norm(np.diff(tr.hip[:, :2], axis=0), axis=1) + np.abs(np.diff(tr.hip[:, 3]))
+    for k, s in enumerate(gt):
+        if s.type is SegmentType.NAVIGATION:
+            assert hip_step[s.start_frame - 1] > 0 and hip_step[s.end_frame - 2] > 0
+            assert s.start_frame < 2 or hip_step[s.start_frame - 2] == 0
+        elif s.type is SegmentType.GRASPING:
+            assert tr.contact[s.end_frame] == 1.0 and tr.contact[s.end_frame - 1] == 0.0
+            assert gt[k + 1].start_frame == s.end_frame
+    for s in gt:
+        if s.label.verb is Verb.PLACE:  # ends on the release, not after the hand retracted
+            assert tr.contact[s.end_frame - 1] == 1.0 and tr.contact[s.end_frame] == 0.0
+
+
+def test_ground_truth_skips_pauses_and_ends_on_contact_events():
+    def frame(x: float, hand: float, contact: float, seg: int) -> HumanFrame:
+        return HumanFrame(
+            np.array([x, 0.0, 0.95, 0.0]), np.array([hand, 0, 0.8, 1, 0, 0, 0]), contact, None, seg
+        )
+
+    # segment 0 (frames 0-9): pause, hand to its carrying pose, walk; 1 (10-14): pause, reach, touch;
+    # 2 (15-19): push, let go, retract the hand
+    xs = [0.0] * 7 + [0.1, 0.2, 0.3] + [0.3] * 10
+    hands = [0.3] * 5 + [0.35, 0.4, 0.4, 0.4, 0.4] + [0.4, 0.4, 0.5, 0.6, 0.65] + [0.7, 0.75, 0.75, 0.6, 0.5]
+    contact = [0.0] * 14 + [1.0, 1.0, 1.0, 0.0, 0.0, 0.0]
+    segs = [0] * 10 + [1] * 5 + [2] * 5
+    frames = [frame(*v) for v in zip(xs, hands, contact, segs, strict=True)]
+    task = make_task("store_in_drawer")
+    declared = task.segments()[:3]  # navigate_to, reach_for_and_grasp, open
+    gt = ground_truth_segments(frames, declared)
+    assert [(g.start_frame, g.end_frame) for g in gt] == [(7, 10), (12, 14), (14, 17)]
+    assert [g.label for g in gt] == [s.label for s in declared]
 
 
 def test_save_load_roundtrip_with_noise(tmp_path):

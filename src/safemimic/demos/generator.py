@@ -4,7 +4,8 @@
 :class:`~safemimic.demos.human.KinematicHuman` at 30 fps, reports every scene object as a detection
 (articulated ones with their moving handle), applies tracker noise (:class:`TrackNoise`), optionally
 renders RGB keyframes with ``mujoco.Renderer``, and attaches the ground-truth segments (verb, objects,
-frame range) for measuring the parser. Frame ``W`` of the track is the task's world frame, whose origin
+frame range where the human's motion and contact change: :func:`ground_truth_segments`) for measuring
+the parser. Frame ``W`` of the track is the task's world frame, whose origin
 is the robot's start pose: the robot watches the demonstration from where it starts.
 """
 
@@ -12,16 +13,17 @@ from __future__ import annotations
 
 import json
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from safemimic.demos.human import KinematicHuman, PartModel, wrist_from_hand
-from safemimic.tasks.base import STYLES, HumanStyle, Task
+from safemimic.demos.human import HumanFrame, KinematicHuman, PartModel, wrist_from_hand
+from safemimic.tasks.base import STYLES, HumanStyle, Segment, Task
 from safemimic.tasks.registry import TASKS, make_task
-from safemimic.video.segment import Label, ParsedSegment
+from safemimic.video.segment import Label, ParsedSegment, SegmentType
 from safemimic.video.track import HumanTrack, TrackNoise
 from safemimic.world.model import build_world
 
@@ -123,27 +125,7 @@ def record_demo(task: Task | str, seed: int = 0, config: DemoConfig | None = Non
             ppos[i] = np.stack([f.objects[o.name] for f in frames])
         else:
             opos[i] = np.stack([f.objects[o.name] for f in frames])
-    segs = task.segments()
-    gt: list[ParsedSegment] = []
-    seg_of_frame = np.array([f.segment for f in frames])
-    for k, s in enumerate(segs):
-        idx = np.flatnonzero(seg_of_frame == k)
-        if idx.size == 0:
-            continue
-        start_f = int(idx[0])
-        later = np.flatnonzero(seg_of_frame > k)
-        end_f = int(later[0]) if later.size else t
-        held = Label(s.verb, s.objects).held
-        gt.append(
-            ParsedSegment(
-                type=s.type,
-                label=s.label,
-                start_frame=start_f,
-                end_frame=end_f,
-                source="ground_truth",
-                contact_object=held,
-            )
-        )
+    gt = ground_truth_segments(frames, task.segments())
     layout = getattr(task.config, "layout", "default")
     meta: dict[str, str | int | float | bool] = {
         "task": task.name,
@@ -178,6 +160,115 @@ def record_demo(task: Task | str, seed: int = 0, config: DemoConfig | None = Non
         ground_truth=tuple(gt),
     )
     return cfg.noise.apply(track, seed)
+
+
+# frame-to-frame changes below these count as no motion (the kinematic human is exact)
+_STILL_M = 1e-6  # m
+_STILL_RAD = 1e-6  # rad
+
+
+def ground_truth_segments(
+    frames: Sequence[HumanFrame], segments: Sequence[Segment]
+) -> tuple[ParsedSegment, ...]:
+    """The declared ``segments`` located in the demonstration where its motion and contact change.
+
+    Frame ``t`` of ``frames`` was played by a step of segment ``frames[t].segment``; a segment's steps
+    may start with a pause or with motion of another kind (the hand going to its carrying pose before
+    a walk), and may end with one (the empty hand retracting after a release). The boundaries of
+    segment k (frames ``F_k`` played by its steps, half-open ``[start, end)``) are instead the
+    kinematic human's own events:
+
+    * navigation: the first to the last frame of ``F_k`` on which the hips move (x, y or yaw).
+    * grasping: from the first frame on which the hand moves to the first frame of hand contact from
+      then on (the touch or the grasp, possibly played by the next segment's steps).
+    * manipulation: from the contact onset that ended a grasping segment just before it, else from
+      the first frame on which the hand moves or its contact changes; to the frame after
+      the last contact frame of ``F_k`` when the hand lets go within ``F_k`` (the release), else
+      the frame after the last frame of ``F_k`` on which the hand moves.
+
+    "First frame" means of ``F_k``, or, after a navigation segment, from the frame its hips stopped:
+    hand motion after the walk still played by the navigation's steps (bringing the carried object up
+    to the oven) begins what follows. Any rule that finds no such frame keeps the step range.
+
+    ``frames``: the played frames (hip (4,) x, y, z, yaw; hand pose (7,); contact), task world frame.
+    Returns one ground-truth segment per declared segment that has frames, ordered, not overlapping.
+    """
+    t = len(frames)
+    if t == 0:
+        return ()
+    hip = np.stack([f.hip for f in frames])  # (T, 4) x, y, z, yaw
+    hand = np.stack([f.hand for f in frames])  # (T, 7) position, quaternion
+    contact = np.array([f.contact > 0.5 for f in frames])  # (T,)
+    seg_of_frame = np.array([f.segment for f in frames])  # (T,)
+    zero = np.zeros(1, dtype=bool)
+    hip_moves = np.concatenate(
+        [
+            zero,
+            (np.linalg.norm(np.diff(hip[:, :2], axis=0), axis=1) > _STILL_M)
+            | (np.abs(np.diff(hip[:, 3])) > _STILL_RAD),
+        ]
+    )
+    hand_moves = np.concatenate(
+        [
+            zero,
+            (np.linalg.norm(np.diff(hand[:, :3], axis=0), axis=1) > _STILL_M)
+            | (np.linalg.norm(np.diff(hand[:, 3:], axis=0), axis=1) > _STILL_RAD),
+        ]
+    )
+    contact_changes = np.concatenate([zero, contact[1:] != contact[:-1]])
+    gt: list[ParsedSegment] = []
+    prev: tuple[SegmentType, int] | None = None  # type and end of the previous ground-truth segment
+    for k, s in enumerate(segments):
+        idx = np.flatnonzero(seg_of_frame == k)
+        if idx.size == 0:
+            continue
+        a = int(idx[0])
+        later = np.flatnonzero(seg_of_frame > k)
+        b = int(later[0]) if later.size else t
+        start, end = a, b
+        # hand motion after the hips stopped, still played by a navigation segment's steps (bringing
+        # the carried object to the oven), is the beginning of what follows
+        look = prev[1] if prev is not None and prev[0] is SegmentType.NAVIGATION and prev[1] < a else a
+        if s.type is SegmentType.NAVIGATION:
+            on = a + np.flatnonzero(hip_moves[a:b])
+            if on.size:
+                start, end = int(on[0]), int(on[-1]) + 1
+        elif s.type is SegmentType.GRASPING:
+            on = look + np.flatnonzero(hand_moves[look:b] | hip_moves[look:b])
+            if on.size:
+                start = int(on[0])
+            nxt = np.flatnonzero(seg_of_frame > k + 1)
+            horizon = int(nxt[0]) if nxt.size else t
+            touch = start + np.flatnonzero(contact[start:horizon])
+            if touch.size:
+                end = max(start + 1, int(touch[0]))
+        else:
+            if prev is not None and prev[0] is SegmentType.GRASPING:
+                start = prev[1]
+            else:
+                on = look + np.flatnonzero(hand_moves[look:b] | contact_changes[look:b])
+                if on.size:
+                    start = int(on[0])
+            held = a + np.flatnonzero(contact[a:b])
+            if held.size and held[-1] + 1 < b:
+                end = int(held[-1]) + 1
+            else:
+                on = a + np.flatnonzero(hand_moves[a:b])
+                if on.size:
+                    end = int(on[-1]) + 1
+            end = max(end, start + 1)
+        gt.append(
+            ParsedSegment(
+                type=s.type,
+                label=s.label,
+                start_frame=start,
+                end_frame=end,
+                source="ground_truth",
+                contact_object=Label(s.verb, s.objects).held,
+            )
+        )
+        prev = (s.type, end)
+    return tuple(gt)
 
 
 def _part_models(model: mujoco.MjModel, data: mujoco.MjData, objects: list) -> dict[str, PartModel]:
@@ -314,4 +405,4 @@ def write_demo(task: Task | str, path: str | Path, seed: int = 0, config: DemoCo
     return record_demo(task, seed, config).save(path)
 
 
-__all__ = ["DEFAULT_NOISE", "TASKS", "DemoConfig", "record_demo", "write_demo"]
+__all__ = ["DEFAULT_NOISE", "TASKS", "DemoConfig", "ground_truth_segments", "record_demo", "write_demo"]
