@@ -1,6 +1,6 @@
 from __future__ import annotations
 
-from safemimic.video.accuracy import CONDITIONS, evaluate, robustness_cases, score_segments
+from safemimic.video.accuracy import CONDITIONS, evaluate, robustness_cases, score_segments, task_demo_cases
 from safemimic.video.segment import Label, ParsedSegment, SegmentType, Verb
 from safemimic.video.synthetic import generate_demo
 
@@ -39,3 +39,14 @@ def test_evaluate_accepts_tracks_pairs_and_cases() -> None:
         assert factor in text
     assert table.tolerance_frames == 15 and 0.0 <= table.percent() <= 100.0
     assert {r["factor"] for r in table.to_dict()["totals"]} == set(CONDITIONS)
+
+
+def test_task_demo_cases_cover_every_level_with_motion_ground_truth() -> None:
+    cases = task_demo_cases(trials_per_level=1, seed=0, tasks=("fill_pot",))
+    assert len(cases) == sum(len(v) for v in CONDITIONS.values())
+    assert all(c.name.startswith("fill_pot/") for c in cases)
+    camera = [c for c in cases if c.factor == "camera angle"]
+    assert any(abs(c.track.hip[0, 3]) > 1e-3 or abs(c.track.hip[0, 0]) > 0.2 for c in camera)
+    table = evaluate(cases)
+    assert {r.level for r in table.rows} == {lv for v in CONDITIONS.values() for lv in v}
+    assert table.percent() >= 90.0, table.failures

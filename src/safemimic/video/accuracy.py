@@ -20,7 +20,7 @@ import numpy as np
 
 from safemimic.video.parser import HumanVideoParser
 from safemimic.video.segment import ParsedSegment
-from safemimic.video.synthetic import STYLES, generate_demo
+from safemimic.video.synthetic import STYLES, generate_demo, transform_track
 from safemimic.video.track import HumanTrack, TrackNoise
 
 DEFAULT_TOLERANCE_S = 0.5  # not in the paper
@@ -275,6 +275,20 @@ CONDITIONS: dict[str, dict[str, dict[str, Any]]] = {
 }
 
 
+def _condition(
+    rng: np.random.Generator, factor: str, over: dict[str, Any]
+) -> tuple[TrackNoise, int, float, tuple[float, float]]:
+    """Draw one trial of a condition: its noise, track seed, camera yaw (rad) and floor offset (m)."""
+    params: dict[str, Any] = dict(_BASE)
+    params.update({key: v for key, v in over.items() if key != "distractors"})
+    lo, hi = over.get("distractors", (0, 0))
+    params["num_distractors"] = int(rng.integers(lo, hi + 1))
+    trial_seed = int(rng.integers(0, 2**31 - 1))
+    yaw = float(rng.uniform(-np.pi, np.pi)) if factor == "camera angle" else 0.0
+    off = (float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2))) if factor == "camera angle" else (0.0, 0.0)
+    return TrackNoise(**params), trial_seed, yaw, off
+
+
 def robustness_cases(trials_per_level: int = 10, seed: int = 0, task: str = "shelving") -> list[EvalCase]:
     """Synthetic demonstrations for every condition in :data:`CONDITIONS` (styles cycle per trial)."""
     rng = np.random.default_rng(seed)
@@ -283,26 +297,46 @@ def robustness_cases(trials_per_level: int = 10, seed: int = 0, task: str = "she
     for factor, levels in CONDITIONS.items():
         for level, over in levels.items():
             for k in range(trials_per_level):
-                params: dict[str, Any] = dict(_BASE)
-                params.update({key: v for key, v in over.items() if key != "distractors"})
-                lo, hi = over.get("distractors", (0, 0))
-                params["num_distractors"] = int(rng.integers(lo, hi + 1))
-                trial_seed = int(rng.integers(0, 2**31 - 1))
-                yaw = float(rng.uniform(-np.pi, np.pi)) if factor == "camera angle" else 0.0
-                off = (
-                    (float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2)))
-                    if factor == "camera angle"
-                    else (0.0, 0.0)
-                )
+                noise, trial_seed, yaw, off = _condition(rng, factor, over)
                 track = generate_demo(
                     task,
                     styles[k % len(styles)],
                     seed=trial_seed,
-                    noise=TrackNoise(**params),
+                    noise=noise,
                     camera_yaw=yaw,
                     camera_offset=off,
                 )
                 track = track.replace(metadata={**track.metadata, FACTOR_KEY: factor, LEVEL_KEY: level})
                 assert track.ground_truth is not None
                 cases.append(EvalCase(track, track.ground_truth, factor, level, f"{factor}/{level}/{k}"))
+    return cases
+
+
+def task_demo_cases(
+    trials_per_level: int = 2, seed: int = 0, tasks: Sequence[str] | None = None
+) -> list[EvalCase]:
+    """The evaluation tasks' kinematic-human demonstrations under every condition of :data:`CONDITIONS`.
+
+    Per task, level and trial: :func:`safemimic.demos.generator.record_demo` with the level's noise
+    (``_BASE`` plus its overrides, distractors drawn in the level's range), a fresh noise seed, and for
+    the camera-angle levels the track seen in a random floor frame (:func:`transform_track`, as for
+    the synthetic demonstrations). Ground truth is the track's own (the declared segments where the
+    human's motion and contact change). Needs MuJoCo (imported here). ``tasks``: default all seven.
+    """
+    from safemimic.demos.generator import DemoConfig, record_demo  # noqa: PLC0415 - needs mujoco
+    from safemimic.tasks import TASKS as TASK_NAMES  # noqa: PLC0415
+
+    rng = np.random.default_rng(seed)
+    cases: list[EvalCase] = []
+    for name in tasks if tasks is not None else TASK_NAMES:
+        for factor, levels in CONDITIONS.items():
+            for level, over in levels.items():
+                for k in range(trials_per_level):
+                    noise, trial_seed, yaw, off = _condition(rng, factor, over)
+                    track = record_demo(name, trial_seed, DemoConfig(noise=noise))
+                    if factor == "camera angle":
+                        track = transform_track(track, yaw, off)
+                    track = track.replace(metadata={**track.metadata, FACTOR_KEY: factor, LEVEL_KEY: level})
+                    assert track.ground_truth is not None
+                    cases.append(EvalCase(track, track.ground_truth, factor, level, f"{name}/{level}/{k}"))
     return cases
