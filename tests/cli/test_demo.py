@@ -18,3 +18,12 @@ def test_demo_end_to_end(tmp_path: Path, capsys) -> None:  # type: ignore[no-unt
 def test_run_rejects_unknown_task(capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["run", "--task", "juggling"]) == 2
     assert "unknown task" in capsys.readouterr().err
+
+
+def test_run_with_the_safety_model_writes_a_trace(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """`safemimic run` loads the shipped SQF (and its calibration flag) for the methods that use it."""
+    out = tmp_path / "trace.json"
+    args = ["run", "--task", "boxing", "--method", "direct_sqf", "--seed", "3", "--trace", str(out)]
+    assert main([*args, "--sqf-calibration", "prior"]) == 0
+    assert "boxing / direct_sqf / seed 3" in capsys.readouterr().out
+    assert Trace.load(out).of_type("segment")

@@ -72,7 +72,12 @@ class ToyRobot:
         pass
 
     def solve_ee(
-        self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0, min_margin: float = 0.0
+        self,
+        pose: np.ndarray,
+        num_seeds: int = 24,
+        seed: int = 0,
+        min_margin: float = 0.0,
+        posture_weight: float = 0.01,
     ) -> ToyIK | None:
         q = np.zeros(8)
         q[0] = round(float(pose[0]) * 10)  # the toy grasp's mode is encoded in its x

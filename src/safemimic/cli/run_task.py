@@ -21,6 +21,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
     )
+    parser.add_argument(
+        "--sqf-calibration",
+        default="raw",
+        choices=["raw", "prior"],
+        help="raw: class-weighted probabilities (conservative); prior: class-weight prior shift undone",
+    )
     parser.add_argument("--trace", type=Path, default=None, help="write the exploration trace (JSON) here")
     parser.add_argument("--rerun", type=Path, default=None, help="write a Rerun recording (.rrd) here")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")

@@ -38,8 +38,24 @@ class Trial:
     warnings: list[str] = field(default_factory=list)
 
 
+def demo_code_hash() -> str:
+    """Short hash of the code a cached demonstration depends on (tasks, scenes, the demo generator and
+    the track format): a change there makes every cached demonstration stale."""
+    import hashlib  # noqa: PLC0415
+
+    import safemimic  # noqa: PLC0415
+
+    root = Path(safemimic.__file__).parent
+    h = hashlib.sha1()
+    for sub in ("tasks", "demos"):
+        for f in sorted((root / sub).rglob("*.py")):
+            h.update(f.read_bytes())
+    h.update((root / "video" / "track.py").read_bytes())
+    return h.hexdigest()[:10]
+
+
 def demo_path(task_name: str, seed: int, style: str, layout: str | None, cache: Path) -> Path:
-    return cache / f"{task_name}_s{seed}_{style}_{layout or 'default'}.h5"
+    return cache / f"{task_name}_s{seed}_{style}_{layout or 'default'}_{demo_code_hash()}.h5"
 
 
 def load_or_record_demo(

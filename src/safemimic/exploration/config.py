@@ -19,6 +19,19 @@ class ExplorationConfig:
     risk_tie: float = 0.1  # Q_safe bins treated as equal when sorting (not in the paper: without it the
     # safety model's small differences between safe candidates decide, and the robot drifts from the human)
     pregrasp_distance: float = 0.12  # m the gripper stands back along its approach before grasping
+    # The pre-grasp posture is reached by a joint-space move to a point ``transit_distance`` back along
+    # the approach (farther from the object than the pre-grasp, so the unchecked joint sweep ends clear of
+    # it), then the approach runs as end-effector actions of at most ``approach_step``, each filtered by the
+    # SQF like any other action (not in the paper, whose grasp execution is not detailed; one 12 cm push
+    # into the object's neighbourhood is far from the short actions the SQF was trained on).
+    transit_distance: float = 0.22
+    transit_lift: float = 0.12  # m above that point (then a checked straight descent): the sweep stays high
+    approach_step: float = 0.05
+    transit_posture_weight: float = 0.2  # IK preference for postures near the current one (short sweeps)
+    # Fewer target points than this in the default view: the head pans over ``look_pans`` (rad) and the
+    # views are merged for grasp detection (the human stood elsewhere, so the target may be off-camera).
+    min_target_points: int = 40
+    look_pans: tuple[float, ...] = (-0.6, 0.6)
     grasp_joint_margin: float = 0.05  # rad/m a planned pre-grasp posture keeps from joint range ends
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's

@@ -16,14 +16,16 @@ The explorer sees observations and risks only. Real failures are recorded by who
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import mujoco
 import numpy as np
 
 from safemimic.exploration.config import ExplorationConfig
-from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler
+from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler, pose_distance_matrix
 from safemimic.exploration.risk import RiskModel, ZeroRisk
 from safemimic.exploration.success import SuccessDetector
 from safemimic.exploration.trace import Trace
@@ -32,6 +34,7 @@ from safemimic.world.action import (
     Action,
     clip_to_limits,
 )
+from safemimic.world.observation import Observation
 from safemimic.world.robot.interface import Robot
 
 NAVIGATION, GRASPING, MANIPULATION = "navigation", "grasping", "manipulation"
@@ -105,6 +108,13 @@ class _Abort(Exception):
 
 class _Stop(Exception):
     """The run's hard cap on actions is reached."""
+
+
+def flipped(pose: np.ndarray) -> np.ndarray:
+    """(7,) the grasp ``pose`` turned by pi about its approach (tool z): the same parallel-jaw grasp."""
+    q = np.zeros(4)
+    mujoco.mju_mulQuat(q, np.asarray(pose[3:], dtype=np.float64), np.array([0.0, 0.0, 0.0, 1.0]))
+    return np.concatenate([pose[:3], q])
 
 
 def sample_around(actions: tuple[Action, ...], m: int, sigma: float, rng: np.random.Generator) -> np.ndarray:
@@ -286,7 +296,7 @@ class Explorer:
 
     # -- grasping -------------------------------------------------------------------------------------
     def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
-        obs = self.robot.observe(dense=True)
+        obs = self._grasp_view(seg)
         modes = self.grasp_sampler.modes(
             obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes, seg.target_geom
         )
@@ -296,29 +306,114 @@ class Explorer:
                 modes = [prior] + modes
         return modes
 
-    def _reach_grasp(self, g: GraspCandidate) -> tuple[Any, np.ndarray | None, np.ndarray]:
-        """IK for the pre-grasp of ``g``, moving the base a little if the arm alone cannot reach it.
+    def _grasp_view(self, seg: SegmentGoal) -> Observation:
+        """A dense observation for grasp detection; if the target is barely in view, the head pans over
+        ``look_pans`` and the views' raw points (all in the base frame) are merged, then the head returns
+        to the default view."""
+        obs = self.robot.observe(dense=True)
+        look = getattr(self.robot, "look", None)
+        if look is None or obs.raw_points is None or obs.raw_segmentation is None:
+            return obs
+        if self._target_points(obs, seg) >= self.config.min_target_points:
+            return obs
+        views = [obs]
+        for pan in self.config.look_pans:
+            look(pan)
+            views.append(self.robot.observe(dense=True))
+        look()
+        self.trace.add("look", segment=self._segment, pans=list(self.config.look_pans))
+
+        def cat(name: str) -> np.ndarray | None:
+            parts = [getattr(v, name) for v in views]
+            return None if any(p is None for p in parts) else np.concatenate(parts)
+
+        return dataclasses.replace(
+            obs,
+            raw_points=cat("raw_points"),
+            raw_segmentation=cat("raw_segmentation"),
+            raw_geoms=cat("raw_geoms"),
+        )
+
+    @staticmethod
+    def _target_points(obs: Observation, seg: SegmentGoal) -> int:
+        if seg.target_geom >= 0 and obs.raw_geoms is not None:
+            return int(np.count_nonzero(obs.raw_geoms == seg.target_geom))
+        assert obs.raw_segmentation is not None
+        return int(np.count_nonzero(obs.raw_segmentation == seg.target_body))
+
+    def _transits(self) -> list[tuple[float, float]]:
+        """(distance back along the approach, lift above it) of the transit pose, preferred first."""
+        c = self.config
+        return [(c.transit_distance, c.transit_lift), (c.transit_distance, 0.0), (c.pregrasp_distance, 0.0)]
+
+    def _reach_grasp(
+        self, g: GraspCandidate
+    ) -> tuple[Any, np.ndarray | None, np.ndarray, tuple[float, float]]:
+        """IK for the transit posture of ``g``, moving the base a little if the arm alone cannot reach it.
 
         Returns (IK solution or None, base twist to execute first or None, grasp pose (7,) in the base
-        frame after that base motion). Base offsets are tried nearest first (mobile manipulation: the
-        robot steps back or sideways to fit a grasp mode, as a person would)."""
-        d = self.config.pregrasp_distance
-        margin = self.config.grasp_joint_margin
-        sol = self.robot.solve_ee(g.pregrasp(d), num_seeds=12, min_margin=margin)
+        frame after that base motion, the transit (distance back along the approach, lift) it reaches).
+        Transits are tried in :meth:`_transits` order; base offsets nearest first (mobile manipulation:
+        the robot steps back or sideways to fit a grasp mode, as a person would)."""
+        c = self.config
+
+        def solve(
+            cand: GraspCandidate, seeds: int, transits: list[tuple[float, float]]
+        ) -> tuple[Any, tuple[float, float]]:
+            for d, lift in transits:
+                target = cand.pregrasp(d)
+                target[2] += lift
+                sol = self.robot.solve_ee(
+                    target,
+                    num_seeds=seeds,
+                    min_margin=c.grasp_joint_margin,
+                    posture_weight=c.transit_posture_weight,
+                )
+                if sol is not None:
+                    return sol, (d, lift)
+            return None, (0.0, 0.0)
+
+        def best(
+            pose: np.ndarray, seeds: int, transits: list[tuple[float, float]]
+        ) -> tuple[Any, np.ndarray, tuple[float, float]]:
+            # A parallel-jaw grasp is the same grasp turned half a turn about its approach: take the twin
+            # whose posture is nearer the current one (no needless wrist roll sweeping the fingers around).
+            found = []
+            for p in (pose, flipped(pose)):
+                sol, transit = solve(GraspCandidate(p, g.score), seeds, transits)
+                if sol is not None:
+                    found.append((float(np.linalg.norm(sol.q - q_now)), sol, p, transit))
+            if not found:
+                return None, pose, (0.0, 0.0)
+            _, sol, p, transit = min(found, key=lambda f: f[0])
+            return sol, p, transit
+
+        q_now = self.robot.joint_command
+        sol, pose, transit = best(g.pose, 12, self._transits())
         if sol is not None:
-            return sol, None, g.pose
-        for off in self.config.grasp_base_offsets:
+            return sol, None, pose, transit
+        for off in c.grasp_base_offsets:
             dx, dy = off
             moved = g.pose.copy()
             moved[:2] = moved[:2] - np.array([dx, dy])  # the grasp seen from the shifted base (no yaw)
-            cand = GraspCandidate(moved, g.score)
-            sol = self.robot.solve_ee(cand.pregrasp(d), num_seeds=8, min_margin=margin)
+            sol, pose, transit = best(moved, 4, self._transits()[::2])  # fewer IK solves per offset
             if sol is not None:
-                return sol, np.array([dx, dy, 0.0]), moved
-        return None, None, g.pose
+                return sol, np.array([dx, dy, 0.0]), pose, transit
+        return None, None, g.pose, (0.0, 0.0)
+
+    def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
+        """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
+        risk = float(np.max(self.risk.risks(self.robot.observe(), a.vector[None])))
+        if risk > self.config.epsilon:
+            ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
+            return False
+        self._do_action(a, risk, count=False)
+        return True
 
     def _execute_grasp(self, g: GraspCandidate, mode: int) -> bool:
-        d = self.config.pregrasp_distance
+        """Transit (a joint move ending clear of the object), then SQF-checked end-effector actions down
+        the lift and along the approach, then close the gripper. False if unreachable or predicted
+        unsafe; the caller unwinds what was executed."""
         ev = self.trace.add(
             "grasp_mode",
             segment=self._segment,
@@ -330,26 +425,22 @@ class Explorer:
         obs = self.robot.observe()
         if obs.gripper_opening < 0.08:
             self._do_action(Action.open_gripper(), count=False)
-        sol, base_move, pose = self._reach_grasp(g)
+        sol, base_move, pose, (dist, lift) = self._reach_grasp(g)
         if sol is None:
             ev["result"] = "unreachable"
             return False
         if base_move is not None:
-            step = Action.base(*base_move)
-            risk = float(np.max(self.risk.risks(self.robot.observe(), step.vector[None])))
-            if risk > self.config.epsilon:
-                ev["result"] = f"base repositioning predicted unsafe (Q_safe {risk:.2f})"
+            if not self._checked(Action.base(*base_move), "base repositioning", ev):
                 return False
-            self._do_action(step, risk, count=False)
             ev["base_move"] = base_move.tolist()
         g = GraspCandidate(pose, g.score)
         self._do_joints(sol.q)
-        approach = Action.ee(g.approach * d)
-        risk = float(np.max(self.risk.risks(self.robot.observe(), approach.vector[None])))
-        if risk > self.config.epsilon:
-            ev["result"] = f"approach predicted unsafe (Q_safe {risk:.2f})"
+        if lift > 0 and not self._checked(Action.ee(np.array([0.0, 0.0, -lift])), "descent", ev):
             return False
-        self._do_action(approach, risk, count=False)
+        n = max(1, int(np.ceil(dist / self.config.approach_step - 1e-9)))
+        for k in range(n):
+            if not self._checked(Action.ee(g.approach * (dist / n)), f"approach step {k + 1}/{n}", ev):
+                return False
         out = self._do_action(Action.close_gripper(), count=False)
         ok = bool(getattr(out, "holding", False))
         ev["result"] = "holding" if ok else "missed"
@@ -366,15 +457,8 @@ class Explorer:
             if mode > 0:
                 self.grasp_switches += 1
                 fresh = self._grasp_modes(seg)
-                if fresh:  # the fresh candidate nearest the planned mode (position / 5 cm + approach angle)
-                    g = min(
-                        fresh,
-                        key=lambda c: (
-                            float(np.linalg.norm(c.pose[:3] - planned.pose[:3])) / 0.05
-                            + float(np.arccos(np.clip(c.approach @ planned.approach, -1.0, 1.0)))
-                            / (np.pi / 4)
-                        ),
-                    )
+                if fresh:  # the fresh candidate nearest the planned mode (the modes' pose distance)
+                    g = fresh[int(np.argmin(pose_distance_matrix([planned, *fresh])[0, 1:]))]
             if self._execute_grasp(g, mode):
                 return True
             self._unwind(ctx.mark)

@@ -1,11 +1,13 @@
 """Grasp candidates from the target object's point cloud, clustered into modes with K-medoids.
 
 GPD-style sampling (ten Pas et al.): approach directions over the upper hemisphere facing away from the
-robot, several closing axes about each; a candidate is kept if the object's extent along the closing axis
-fits the opening, and if no scene point lies in the volume the open fingers and palm sweep from the
-pre-grasp pose to the grasp (a collision check against the cloud). Candidates are clustered into
-``k`` modes with K-medoids (``kmedoids.fasterpam``) on a pose distance, and the modes are ordered by
-closeness of their approach direction to the human's.
+robot, several closing axes about each, centred on seed points of the object's surface. A candidate is
+local: it grips the part of the object between its pads (a pot's rim, a box's sides, a handle bar), which
+must fit the opening; the surface where each pad touches must face along the closing axis (antipodal,
+normals from the cloud); and no point may lie in the volume the open fingers and palm sweep from the
+pre-grasp pose to the grasp (a collision check against the cloud, the object's own points included).
+Candidates are clustered into ``k`` modes with K-medoids (``kmedoids.fasterpam``) on a pose distance, and
+the modes are ordered by closeness of their approach direction to the human's.
 
 Tool frame (see ``world/robot/tiago.py``): z = approach, y = the axis the fingers close along.
 """
@@ -58,7 +60,13 @@ class GraspSamplerConfig:
     finger_length: float = 0.17  # m from the finger root to its tip
     finger_clearance: float = 0.012  # m of finger thickness outside the opening
     palm_half: tuple[float, float] = (0.035, 0.065)  # x, y half sizes of the palm, m
-    pregrasp_distance: float = 0.12  # m (swept volume checked from here)
+    pad_half_width: float = 0.02  # m across the pads (x)
+    pregrasp_distance: float = 0.22  # m (swept volume checked from here: the explorer's transit distance)
+    num_seeds: int = 12  # surface points a local grasp is centred on
+    max_object_points: int = 3000  # object points kept (random subset above this) for the geometry
+    antipodal_angle: float = 0.52  # rad (30 deg): a pad's contact normal within this of the closing axis
+    min_antipodal: float = 0.5  # fraction of the points at a pad that must face it (one pad at least)
+    scene_margin: float = 0.45  # m around the object's box: farther scene points cannot meet a sweep
     min_approach_z: float = -1.0  # approach z component >= this (-1: straight down allowed)
     max_approach_z: float = 0.35  # no approaches from below
     seed: int = 0
@@ -76,77 +84,139 @@ class GraspModeSampler:
 
     def candidates(self, obs: Observation, target_body: int, target_geom: int = -1) -> list[GraspCandidate]:
         """All collision-free candidates for the object ``target_body`` seen in ``obs`` (only its part
-        ``target_geom``, e.g. a handle, when given and the observation labels geoms)."""
+        ``target_geom``, e.g. a handle, when given and the observation labels geoms).
+
+        Local, as in GPD: a candidate grips the part of the object between its pads around a seed point
+        on the object's surface (the rim of a pot, a box's side, a handle bar), not the whole object, so
+        objects wider than the opening still have grasps. Points in the base frame, (P, 3)."""
         c = self.config
-        if target_geom >= 0 and obs.raw_points is not None and obs.raw_geoms is not None:
-            pts = obs.raw_points.astype(np.float64)
-            seg = np.where(obs.raw_geoms == target_geom, target_body, -1)
-        elif obs.raw_points is not None and obs.raw_segmentation is not None:
-            pts, seg = obs.raw_points.astype(np.float64), obs.raw_segmentation
-        elif obs.segmentation is not None:
-            n_valid = max(obs.points_valid, 0)
-            pts, seg = obs.points[:n_valid].astype(np.float64), obs.segmentation[:n_valid]
-        else:
-            raise ValueError("grasp sampling needs an object mask: this observation has no segmentation")
+        pts, seg = self._labelled_points(obs, target_body, target_geom)
         obj = pts[seg == target_body]
         if obj.shape[0] < 3:
             return []
-        scene = pts[seg != target_body]
         rng = np.random.default_rng(c.seed)
+        if obj.shape[0] > c.max_object_points:
+            obj = obj[rng.choice(obj.shape[0], c.max_object_points, replace=False)]
+        lo, hi = obj.min(axis=0) - c.scene_margin, obj.max(axis=0) + c.scene_margin
+        others = pts[seg != target_body]
+        scene = others[np.all((others > lo) & (others < hi), axis=1)]  # only what a sweep can touch
+        seeds = obj[rng.choice(obj.shape[0], min(c.num_seeds, obj.shape[0]), replace=False)]  # (S, 3)
+        centroid = obj.mean(axis=0)
+        normals = surface_normals(obj)  # (N, 3), sign-free
+        out: list[GraspCandidate] = []
+        for rot in self._frames(rng):
+            x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
+            o = obj @ rot  # (N, 3): object points along the candidate's x (pad width), y (closing), z
+            for p in seeds @ rot:
+                cand = self._local_candidate(o - p, obj, normals @ y, scene, p, rot)
+                if cand is None:
+                    continue
+                centre, width, support = cand
+                off = abs(float((centre - centroid) @ x))  # off-centre along the pads' width
+                score = support + 0.2 * (1.0 - width / c.max_width) + 0.2 * max(0.0, 1.0 - off / 0.05)
+                out.append(
+                    GraspCandidate(pose=np.concatenate([centre, quat_from_axes(x, y, z)]), score=score)
+                )
+        return out
+
+    @staticmethod
+    def _labelled_points(
+        obs: Observation, target_body: int, target_geom: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(P, 3) points in the base frame and (P,) body labels (the target part relabelled as the body)."""
+        if target_geom >= 0 and obs.raw_points is not None and obs.raw_geoms is not None:
+            return obs.raw_points.astype(np.float64), np.where(obs.raw_geoms == target_geom, target_body, -1)
+        if obs.raw_points is not None and obs.raw_segmentation is not None:
+            return obs.raw_points.astype(np.float64), obs.raw_segmentation
+        if obs.segmentation is not None:
+            n_valid = max(obs.points_valid, 0)
+            return obs.points[:n_valid].astype(np.float64), obs.segmentation[:n_valid]
+        raise ValueError("grasp sampling needs an object mask: this observation has no segmentation")
+
+    def _frames(self, rng: np.random.Generator) -> list[np.ndarray]:
+        """Candidate orientations (3, 3), columns x, y (closing), z (approach): approaches facing away
+        from the robot (four canonical ones first), ``num_rolls`` closing axes about each."""
+        c = self.config
         dirs = rng.normal(size=(c.num_approaches * 4, 3))
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
         dirs = dirs[
             (dirs[:, 0] >= -0.2) & (dirs[:, 2] <= c.max_approach_z) & (dirs[:, 2] >= c.min_approach_z)
         ]
         canonical = np.array([[1.0, 0, 0], [0, 0, -1.0], [0.7071, 0.7071, 0], [0.7071, -0.7071, 0]])
-        dirs = np.concatenate([canonical, dirs[: c.num_approaches]])
-        out: list[GraspCandidate] = []
-        for a in dirs:
+        frames = []
+        for a in np.concatenate([canonical, dirs[: c.num_approaches]]):
             ref = np.array([0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
             u = np.cross(a, ref)
             u /= np.linalg.norm(u)
             v = np.cross(a, u)
             for k in range(c.num_rolls):
                 ang = np.pi * k / c.num_rolls
-                y = np.cos(ang) * u + np.sin(ang) * v  # closing axis
-                x = np.cross(y, a)
-                cand = self._candidate(obj, scene, x, y, a)
-                if cand is not None:
-                    out.append(cand)
-        return out
+                y = np.cos(ang) * u + np.sin(ang) * v
+                frames.append(np.stack([np.cross(y, a), y, a], axis=1))
+        return frames
 
-    def _candidate(
-        self, obj: np.ndarray, scene: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray
-    ) -> GraspCandidate | None:
+    def _local_candidate(
+        self,
+        rel: np.ndarray,
+        obj: np.ndarray,
+        n_close: np.ndarray,
+        scene: np.ndarray,
+        p: np.ndarray,
+        rot: np.ndarray,
+    ) -> tuple[np.ndarray, float, float] | None:
+        """The grasp around seed ``p`` (3,) (candidate-frame coordinates) or None.
+
+        ``rel`` (N, 3): object points minus ``p`` in the candidate frame; ``obj``, ``scene``: (N, 3) and
+        (S, 3) base-frame points; ``n_close`` (N,): surface normals dotted with the closing axis.
+        Returns (grasp centre (3,) in the base frame, width m, antipodal support in [0, 1])."""
         c = self.config
-        py, pz, px = obj @ y, obj @ z, obj @ x
-        width = py.max() - py.min()
+        open_half = c.max_width / 2 + 0.005
+        win = (np.abs(rel[:, 0]) < c.pad_half_width) & (np.abs(rel[:, 1]) < open_half)
+        if np.count_nonzero(win) < 3:
+            return None
+        wz = rel[win, 2]
+        top = wz.min()  # the first surface the fingertips meet along the approach
+        cz = top + min(c.pad_half_length + 0.005, (wz.max() - top) / 2)
+        local = win & (np.abs(rel[:, 2] - cz) <= c.pad_half_length)
+        ly = rel[local, 1]
+        if ly.shape[0] < 3:
+            return None
+        width = float(ly.max() - ly.min())
         if width > c.max_width:
             return None
-        depth_extent = pz.max() - pz.min()
-        along_z = pz.min() + min(c.pad_half_length + 0.005, depth_extent / 2)
-        centre = x * (px.max() + px.min()) / 2 + y * (py.max() + py.min()) / 2 + z * along_z
-        rel = scene - centre  # (S, 3) in the candidate's frame:
-        sx, sy, sz = rel @ x, rel @ y, rel @ z
-        open_half = c.max_width / 2 + 0.005
-        fingers = (
-            (np.abs(sx) < 0.02)
-            & (np.abs(sy) > open_half - 0.005)
-            & (np.abs(sy) < open_half + c.finger_clearance)
-            & (sz > -c.pregrasp_distance - c.finger_length)
-            & (sz < c.pad_half_length + 0.01)
-        )
-        between = (np.abs(sx) < 0.02) & (np.abs(sy) <= open_half) & (sz < c.pad_half_length + 0.01)
-        between &= sz > -c.pregrasp_distance - 0.02
-        palm = (np.abs(sx) < c.palm_half[0]) & (np.abs(sy) < c.palm_half[1])
-        palm &= (sz > -c.pregrasp_distance - 0.19) & (sz < -0.125)
-        if (fingers | between | palm).any():
+        cx = float(rel[local, 0].mean())
+        cy = float((ly.max() + ly.min()) / 2)
+        centre = rot @ (p + np.array([cx, cy, cz]))  # base frame
+        for pts, is_scene in ((obj, False), (scene, True)):
+            if pts.shape[0] == 0:
+                continue
+            q = (pts - centre) @ rot  # (., 3) in the candidate frame around the grasp centre
+            sx, sy, sz = q[:, 0], q[:, 1], q[:, 2]
+            fingers = (
+                (np.abs(sx) < c.pad_half_width)
+                & (np.abs(sy) > open_half - 0.005)
+                & (np.abs(sy) < open_half + c.finger_clearance)
+                & (sz > -c.pregrasp_distance - c.finger_length)
+                & (sz < c.pad_half_length + 0.01)
+            )
+            palm = (np.abs(sx) < c.palm_half[0]) & (np.abs(sy) < c.palm_half[1])
+            palm &= (sz > -c.pregrasp_distance - 0.19) & (sz < -0.125)
+            hit = fingers | palm
+            if is_scene:  # other things between the fingers along the sweep; the object itself may be there
+                between = (np.abs(sx) < c.pad_half_width) & (np.abs(sy) <= open_half)
+                hit |= between & (sz < c.pad_half_length + 0.01) & (sz > -c.pregrasp_distance - 0.02)
+            if hit.any():
+                return None
+        # Antipodal (GPD's test): where a pad touches, the surface faces along the closing axis. One
+        # camera rarely sees both contact faces (a box's back face is hidden), so one facing side is
+        # required; an edge pinched diagonally has faces at 45 degrees on both sides and slips out.
+        lo, hi = ly.min(), ly.max()
+        facing = np.abs(n_close[local]) > np.cos(c.antipodal_angle)
+        fracs = [float(np.mean(facing[side])) for side in (ly < lo + 0.01, ly > hi - 0.01)]
+        support = max(fracs)
+        if support < c.min_antipodal:
             return None
-        # quality: object points close to both jaw planes (antipodal support), and a centred, deep grasp
-        lo, hi = py.min(), py.max()
-        support = min(np.sum(py < lo + 0.01), np.sum(py > hi - 0.01)) / max(len(obj), 1)
-        score = float(support + 0.2 * (1.0 - width / c.max_width))
-        return GraspCandidate(pose=np.concatenate([centre, quat_from_axes(x, y, z)]), score=score)
+        return centre, width, support
 
     def modes(
         self,
@@ -167,7 +237,13 @@ class GraspModeSampler:
             dist = pose_distance_matrix(cands)
             res = kmedoids.fasterpam(dist, k, random_state=self.config.seed, n_cpu=1)
             labels = np.asarray(res.labels)
-            modes = [cands[int(i)] for i in res.medoids]
+            # Each mode is represented by its best-scoring member (the medoid is merely central: on a
+            # long handle it can be a poor grasp while its cluster holds good ones).
+            modes = []
+            for j, med in enumerate(res.medoids):
+                members = np.flatnonzero(labels == j)
+                rep = max(members, key=lambda i: cands[int(i)].score) if members.size else med
+                modes.append(cands[int(rep)])
             if h is not None:
                 # The human's mode is represented by its candidate closest to the human grasp, not by the
                 # cluster's medoid: the paper executes "the grasp closest to the human's" first.
@@ -180,12 +256,28 @@ class GraspModeSampler:
         return modes
 
 
+def surface_normals(points: np.ndarray, k: int = 12) -> np.ndarray:
+    """(N, 3) unit normals of a surface cloud (N, 3): the least-variance axis of each point's ``k``
+    nearest neighbours (sign arbitrary)."""
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    k = min(k, points.shape[0])
+    _, idx = cKDTree(points).query(points, k=k)
+    nb = points[idx] - points[idx].mean(axis=1, keepdims=True)  # (N, k, 3)
+    cov = np.einsum("nki,nkj->nij", nb, nb)  # (N, 3, 3)
+    _, vec = np.linalg.eigh(cov)  # ascending eigenvalues
+    return vec[:, :, 0]
+
+
 def pose_distance_matrix(cands: list[GraspCandidate]) -> np.ndarray:
-    """(C, C) distance: position / 5 cm + approach angle / 45 deg + closing-axis misalignment."""
+    """(C, C) distance: position / 15 cm + approach angle / 45 deg + closing-axis misalignment.
+
+    Modes are meant to differ in how the hand comes in (top-down, from the side, ...), so the approach
+    dominates; positions along one small object or handle count less."""
     p = np.stack([g.pose[:3] for g in cands])
     a = np.stack([g.approach for g in cands])
     y = np.stack([g.closing for g in cands])
-    dp = np.linalg.norm(p[:, None] - p[None], axis=-1) / 0.05
+    dp = np.linalg.norm(p[:, None] - p[None], axis=-1) / 0.15
     da = np.arccos(np.clip(a @ a.T, -1.0, 1.0)) / (np.pi / 4)
     dy = 1.0 - np.abs(y @ y.T)
     return dp + da + dy

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 TRACE_VERSION = 1
-EVENT_TYPES = ("candidates", "execute", "backtrack", "grasp_mode", "segment")
+EVENT_TYPES = ("candidates", "execute", "backtrack", "grasp_mode", "segment", "look")
 
 
 @dataclass

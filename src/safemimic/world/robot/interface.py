@@ -67,8 +67,17 @@ class Robot(Protocol):
         """Keep the current commands for ``seconds`` (the robot stays where it is)."""
         ...
 
+    def look(self, pan: float = 0.0, tilt: float | None = None, duration: float = 0.4) -> None:
+        """Point the head camera (rad; ``tilt`` None: the default); ``look()`` restores the default view."""
+        ...
+
     def solve_ee(
-        self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0, min_margin: float = 0.0
+        self,
+        pose: np.ndarray,
+        num_seeds: int = 24,
+        seed: int = 0,
+        min_margin: float = 0.0,
+        posture_weight: float = 0.01,
     ) -> IKSolution | None:
         """Plan joint targets (torso + arm) putting the tool at ``pose`` (7,) in the base frame."""
         ...

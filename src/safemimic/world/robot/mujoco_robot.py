@@ -226,12 +226,18 @@ class MujocoRobot:
         )
 
     def solve_ee(
-        self, pose: np.ndarray, num_seeds: int = 24, seed: int = 0, min_margin: float = 0.0
+        self,
+        pose: np.ndarray,
+        num_seeds: int = 24,
+        seed: int = 0,
+        min_margin: float = 0.0,
+        posture_weight: float = 0.01,
     ) -> IKResult | None:
         """Joint targets (torso + arm) that put the tool at ``pose`` (7,) = position, quaternion wxyz in
         the base frame: warm start from the current command, then ``num_seeds`` random restarts; among
         converged solutions that keep ``min_margin`` (rad, m) from every range end, the one farthest from
-        joint limits (ties: closest to the current posture).
+        joint limits (capped at 0.3 rad) minus ``posture_weight`` x the distance (rad) from the current
+        posture: raise it to prefer short joint-space sweeps over wide joint margins.
         ``None`` if no restart converges (the pose is out of reach)."""
         pose = np.asarray(pose, dtype=np.float64)
         if pose.shape != (7,) or not np.all(np.isfinite(pose)):
@@ -249,7 +255,7 @@ class MujocoRobot:
             if float(np.min(gaps)) < min_margin:
                 continue
             margin = float(np.min(gaps[1:]))  # the score looks at the arm joints
-            score = min(margin, 0.3) - 0.01 * float(np.linalg.norm(res.q - self._q_cmd))
+            score = min(margin, 0.3) - posture_weight * float(np.linalg.norm(res.q - self._q_cmd))
             if best is None or score > best[0]:
                 best = (score, res)
         return None if best is None else best[1]
@@ -290,6 +296,23 @@ class MujocoRobot:
     def joint_command(self) -> np.ndarray:
         """(8,) commanded torso + arm joint positions."""
         return self._q_cmd.copy()
+
+    def look(self, pan: float = 0.0, tilt: float | None = None, duration: float = 0.4) -> None:
+        """Point the head camera: ``pan`` (rad, + = left) and ``tilt`` (rad, - = down; None: the default
+        HEAD_TILT), in ``duration`` s.
+
+        A sensing motion (the head carries only the camera): it changes what ``observe`` sees, not the
+        arm, base or objects. ``look()`` returns to the default view the safety model was trained on."""
+        m, d = self.model, self.data
+        jp, jt = m.joint("head_1_joint"), m.joint("head_2_joint")
+        pan = float(np.clip(pan, *m.jnt_range[jp.id]))
+        tilt = float(np.clip(HEAD_TILT if tilt is None else tilt, *m.jnt_range[jt.id]))
+        d.ctrl[m.actuator("head_1_joint").id] = pan
+        d.ctrl[m.actuator("head_2_joint").id] = tilt
+        self.monitor.begin()
+        self._run(int(round(duration / m.opt.timestep)))
+        self.monitor.end()
+        self.time_in_actions += duration
 
     def hold(self, seconds: float) -> None:
         if not np.isfinite(seconds) or seconds < 0:

@@ -1,0 +1,150 @@
+"""Grasp candidates from object clouds: local (GPD-style) grasps, their geometry, and the grasp twin."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safemimic.exploration.explorer import Explorer, SegmentGoal, flipped
+from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler
+from safemimic.exploration.success import PredicateSuccess
+from safemimic.world.action import Action
+from safemimic.world.observation import Observation
+
+TARGET, TABLE = 5, 1
+
+
+def _box_surface(
+    centre: tuple[float, float, float], half: tuple[float, float, float], step: float
+) -> np.ndarray:
+    """(P, 3) points on the five visible faces of a box (no bottom)."""
+    c, h = np.asarray(centre), np.asarray(half)
+    out = []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            if axis == 2 and sign < 0:
+                continue
+            others = [a for a in range(3) if a != axis]
+            u = np.arange(-h[others[0]], h[others[0]] + 1e-9, step)
+            v = np.arange(-h[others[1]], h[others[1]] + 1e-9, step)
+            uu, vv = np.meshgrid(u, v)
+            p = np.zeros((uu.size, 3))
+            p[:, others[0]], p[:, others[1]] = uu.ravel(), vv.ravel()
+            p[:, axis] = sign * h[axis]
+            out.append(p + c)
+    return np.concatenate(out)
+
+
+def _pot(centre: tuple[float, float], radius: float, z0: float, height: float) -> np.ndarray:
+    """(P, 3) an open pot: the wall (inner and outer faces 5 mm apart) and the bottom."""
+    ang = np.linspace(0, 2 * np.pi, 90, endpoint=False)
+    zs = np.arange(z0, z0 + height + 1e-9, 0.01)
+    wall = [
+        np.stack([centre[0] + r * np.cos(a), centre[1] + r * np.sin(a), z], axis=-1)
+        for r in (radius, radius - 0.005)
+        for a, z in [np.meshgrid(ang, zs)]
+    ]
+    rr, aa = np.meshgrid(np.arange(0.0, radius, 0.01), ang)
+    bottom = np.stack([centre[0] + rr * np.cos(aa), centre[1] + rr * np.sin(aa), np.full_like(rr, z0)], -1)
+    return np.concatenate([w.reshape(-1, 3) for w in wall] + [bottom.reshape(-1, 3)])
+
+
+def _table(z: float) -> np.ndarray:
+    xs, ys = np.meshgrid(np.arange(0.3, 1.0, 0.02), np.arange(-0.5, 0.5, 0.02))
+    return np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, z)], axis=-1)
+
+
+def _obs(obj: np.ndarray, scene: np.ndarray) -> Observation:
+    pts = np.concatenate([obj, scene]).astype(np.float32)
+    seg = np.r_[np.full(len(obj), TARGET), np.full(len(scene), TABLE)].astype(np.int32)
+    return Observation(
+        points=pts,
+        points_valid=len(pts),
+        ee_pose=np.r_[0.5, 0.0, 0.9, 1.0, 0.0, 0.0, 0.0],
+        gripper_opening=0.09,
+        wrench=np.zeros(6),
+        ft_bin=0,
+        joint_positions=np.zeros(8),
+        base_pose=np.zeros(3),
+        time=0.0,
+        segmentation=seg,
+        raw_points=pts,
+        raw_segmentation=seg,
+    )
+
+
+def _width_and_inside(g: GraspCandidate, obj: np.ndarray) -> tuple[float, int]:
+    """Extent of the object between the pads (along the closing axis) and how many points are there."""
+    rel = (obj - g.pose[:3]) @ g.rotation
+    between = (np.abs(rel[:, 0]) < 0.02) & (np.abs(rel[:, 1]) < 0.05) & (np.abs(rel[:, 2]) < 0.025)
+    w = float(np.ptp(rel[between, 1])) if between.any() else 0.0
+    return w, int(between.sum())
+
+
+def test_small_box_grasps_are_centred_and_fit_the_opening() -> None:
+    box = _box_surface((0.6, 0.0, 0.65), (0.025, 0.025, 0.05), 0.005)
+    cands = GraspModeSampler().candidates(_obs(box, _table(0.6)), TARGET)
+    assert len(cands) > 10
+    for g in cands:
+        w, n = _width_and_inside(g, box)
+        assert n >= 3 and w <= 0.08 + 1e-6
+        assert np.all(np.abs(g.pose[:2] - [0.6, 0.0]) < 0.035)  # the pads close on the box itself
+        assert g.pose[2] > 0.6 + 0.015  # nothing below the table top (the pads are 3 cm wide)
+
+
+def test_pot_wider_than_the_opening_has_rim_grasps() -> None:
+    """A 16 cm pot does not fit the 8 cm opening; its wall does (local grasps, not whole-object ones)."""
+    pot = _pot((0.65, 0.0), 0.08, 0.65, 0.1)
+    cands = GraspModeSampler().candidates(_obs(pot, _table(0.65)), TARGET)
+    top_down = [g for g in cands if g.approach[2] < -0.9]
+    assert top_down, "expected top-down grasps on the rim"
+    radial = []
+    for g in top_down:
+        r = np.linalg.norm(g.pose[:2] - [0.65, 0.0])
+        assert abs(r - 0.08) < 0.02  # on the wall
+        w, n = _width_and_inside(g, pot)
+        assert n >= 3 and w <= 0.08 + 1e-6
+        radial.append(abs(g.closing @ np.r_[(g.pose[:2] - [0.65, 0.0]) / r, 0.0]))
+    assert max(radial) > 0.95  # some close straight across the wall
+
+
+def test_box_wider_than_the_opening_everywhere_has_no_grasp() -> None:
+    big = _box_surface((0.65, 0.0, 0.71), (0.1, 0.1, 0.1), 0.01)
+    assert GraspModeSampler().candidates(_obs(big, _table(0.61)), TARGET) == []
+
+
+def test_modes_put_the_human_like_grasp_first() -> None:
+    box = _box_surface((0.6, 0.0, 0.65), (0.025, 0.025, 0.05), 0.005)
+    human = np.array([0.0, 0.0, -1.0])
+    modes = GraspModeSampler().modes(_obs(box, _table(0.6)), TARGET, human, k=3)
+    assert len(modes) == 3
+    assert modes[0].approach @ human > 0.95
+
+
+def test_flipped_grasp_is_the_same_parallel_jaw_grasp() -> None:
+    g = GraspCandidate(np.r_[0.6, 0.1, 0.7, 0.5, 0.5, -0.5, 0.5], 1.0)
+    f = GraspCandidate(flipped(g.pose), 1.0)
+    np.testing.assert_allclose(f.pose[:3], g.pose[:3])
+    np.testing.assert_allclose(f.approach, g.approach, atol=1e-12)
+    np.testing.assert_allclose(f.closing, -g.closing, atol=1e-12)
+    np.testing.assert_allclose(GraspCandidate(flipped(f.pose), 1.0).rotation, g.rotation, atol=1e-12)
+
+
+def test_head_pans_to_find_a_target_out_of_view() -> None:
+    """The robot 0.65 m from the package, turned 0.55 rad left: the default view misses it; the grasp
+    view pans the head and merges, then looks ahead again."""
+    from safemimic.tasks import make_task
+
+    task = make_task("boxing")
+    robot = task.make_robot(0)
+    for a in (Action.base(0.5, 0.0, 0.0), Action.base(0.45, 0.0, 0.0), Action.base(0.0, 0.0, 0.55)):
+        robot.act(a)
+    body = int(robot.model.body("package").id)
+    seg = SegmentGoal("grasp", "grasping", target_body=body)
+    ex = Explorer(robot, None, PredicateSuccess({}))
+    before = ex._target_points(robot.observe(dense=True), seg)
+    merged = ex._grasp_view(seg)
+    assert before < ex.config.min_target_points
+    assert ex._target_points(merged, seg) >= ex.config.min_target_points
+    assert any(e["type"] == "look" for e in ex.trace.events)
+    pan = robot.data.qpos[robot.model.joint("head_1_joint").qposadr[0]]
+    assert abs(pan) < 0.05
