@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pytest
 
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
 from safemimic.memory.augment import AugmentConfig
@@ -97,3 +98,11 @@ def test_experiment_harness_on_a_toy(tmp_path: Path) -> None:
     assert cell["reduction"] > 0.5
     assert json.loads((tmp_path / "results.json").read_text())["summary"] == results["summary"]
     assert np.isfinite(cell["without"]["std"])
+
+
+def test_sim_backend_serves_an_explorer_only() -> None:
+    from safemimic.memory.experiment import SimBackend
+
+    assert SimBackend(None, method="explore_no_sqf").method == "explore_no_sqf"
+    with pytest.raises(ValueError, match="serves an explorer"):
+        SimBackend(None, method="direct_sqf")

@@ -22,6 +22,13 @@ def _csv(value: str) -> list[str]:
     return [v.strip() for v in value.split(",") if v.strip()]
 
 
+EXPLORERS = ("safemimic", "explore_no_sqf")
+METHOD_HELP = (
+    "the explorer the memory serves: safemimic (the paper) or explore_no_sqf (Algorithm 1 with no safety "
+    "model: measures the memory's effect on the search alone)"
+)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="action", metavar="{train,eval}")
     t = sub.add_parser("train", help="train the memory (from records, or from new initial SafeMimic runs)")
@@ -33,6 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("--horizon", type=int, default=None, help="longest predicted action sequence")
     t.add_argument("--text-encoder", default="minilm", help="minilm (all-MiniLM-L6-v2) | hash (smoke runs)")
     t.add_argument("--ckpt", type=Path, default=None, help="safety checkpoint for the initial runs")
+    t.add_argument("--method", default="safemimic", choices=EXPLORERS, help=METHOD_HELP)
     t.add_argument("--out", type=Path, default=Path("runs/memory"))
     e = sub.add_parser("eval", help="perturbed trials without and with the memory (Fig. 7)")
     e.add_argument("--memory", type=Path, required=True, help="memory checkpoint (memory train --out)")
@@ -41,6 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     e.add_argument("--seed", type=int, default=100, help="trial k uses seed + k")
     e.add_argument("--no-snap", action="store_true", help="use the raw predicted grasp, not the closest mode")
     e.add_argument("--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)")
+    e.add_argument("--method", default="safemimic", choices=EXPLORERS, help=METHOD_HELP)
     e.add_argument("--out", type=Path, default=Path("runs/memory"))
     e.add_argument("--json", action="store_true", help="print the summary as JSON")
 
@@ -72,10 +81,12 @@ def _check_tasks(targets: tuple) -> str:
     return f"tasks {missing} are not registered; known: {list(TASKS)}" if missing else ""
 
 
-def _risk(ckpt: Path | None) -> tuple[object, str]:
+def _risk(ckpt: Path | None, method: str = "safemimic") -> tuple[object, str]:
     from safemimic.evaluation.risk_loader import load_risk
     from safemimic.safety.checkpoint import CheckpointError
 
+    if method == "explore_no_sqf":
+        return None, ""
     try:
         return load_risk(ckpt), ""
     except CheckpointError as exc:
@@ -119,11 +130,11 @@ def _train(args: argparse.Namespace) -> int:
         err = err or _check_tasks(targets)
         if err:
             return _fail(err)
-        risk, err = _risk(args.ckpt)
+        risk, err = _risk(args.ckpt, args.method)
         if err:
             return _fail(err)
         new, runs = collect_records(
-            cfg, SimBackend(risk), args.out, progress=lambda s: print(s, file=sys.stderr)
+            cfg, SimBackend(risk, method=args.method), args.out, progress=lambda s: print(s, file=sys.stderr)
         )
         records += new
         for r in runs:
@@ -154,13 +165,14 @@ def _eval(args: argparse.Namespace) -> int:
     err = _check_tasks(targets)
     if err:
         return _fail(err)
-    risk, err = _risk(args.ckpt)
+    risk, err = _risk(args.ckpt, args.method)
     if err:
         return _fail(err)
     cfg = ExperimentConfig(
         targets=targets, eval_trials=args.trials, eval_seed=args.seed, snap_grasps=not args.no_snap
     )
-    rows = evaluate(cfg, SimBackend(risk), memory, args.out, progress=lambda s: print(s, file=sys.stderr))
+    backend = SimBackend(risk, method=args.method)
+    rows = evaluate(cfg, backend, memory, args.out, progress=lambda s: print(s, file=sys.stderr))
     results = write_results(args.out, cfg, rows)
     if args.json:
         print(json.dumps(results["summary"], indent=2))

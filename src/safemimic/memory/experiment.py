@@ -447,7 +447,8 @@ def run_experiment(
 
 
 class SimBackend:
-    """``safemimic.evaluation``: ``prepare_trial`` + ``run_method("safemimic", ...)``.
+    """``safemimic.evaluation``: ``prepare_trial`` + ``run_method(method, ...)`` (``safemimic`` by default;
+    ``explore_no_sqf`` runs Algorithm 1 without a safety model, ``risk`` unused).
 
     A perturbation rebuilds the task with the object moved (``OBJECT_FIELDS``; tasks without the field
     keep it, and the trial's ``object_moved`` says so) and the robot's start pose offset, and binds the
@@ -455,8 +456,15 @@ class SimBackend:
     human's plan, as in the paper)."""
 
     def __init__(
-        self, risk: Any, exploration: ExplorationConfig | None = None, cache: Path | None = None
+        self,
+        risk: Any,
+        exploration: ExplorationConfig | None = None,
+        cache: Path | None = None,
+        method: str = "safemimic",
     ) -> None:
+        if method not in ("safemimic", "explore_no_sqf"):
+            raise ValueError(f"the memory serves an explorer: safemimic or explore_no_sqf, not {method!r}")
+        self.method = method
         self.risk = risk
         self.exploration = exploration
         self.cache = cache
@@ -494,5 +502,5 @@ class SimBackend:
         from safemimic.evaluation.methods import run_method  # noqa: PLC0415
 
         return run_method(
-            "safemimic", trial, self.risk, seed=seed, config=self.exploration, recorder=recorder
+            self.method, trial, self.risk, seed=seed, config=self.exploration, recorder=recorder
         )
