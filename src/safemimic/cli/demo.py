@@ -19,11 +19,21 @@ DEFAULT_TASK = "boxing"
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default=DEFAULT_TASK)
     parser.add_argument(
-        "--seed", type=int, default=101, help="benchmark seed 101 (seed 100 stops at the grasp)"
+        "--seed",
+        type=int,
+        default=100,
+        help="benchmark seed 100 (with the prior-corrected SQF it succeeds; seed 101 stops at the grasp)",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
     parser.add_argument(
         "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
+    )
+    parser.add_argument(
+        "--sqf-calibration",
+        default="prior",
+        choices=["raw", "prior"],
+        help="prior (default here): the class weighting's prior shift undone, so Q_safe is a failure "
+        "probability; raw: the class-weighted outputs (the benchmark's default, more conservative)",
     )
 
 
@@ -62,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
         style="default",
         layout=None,
         ckpt=ckpt,
-        sqf_calibration="raw",
+        sqf_calibration=args.sqf_calibration,
         trace=args.out / "trace.json",
         rerun=args.out / "demo.rrd",
         json=False,
