@@ -7,13 +7,9 @@ import pytest
 
 from safemimic.tasks import TASKS, make_task, run_strategy
 
-NOT_YET_FEASIBLE: dict[str, str] = {}
-
 
 @pytest.mark.parametrize("name", list(TASKS))
 def test_human_strategy_fails_on_the_gap(name):
-    if name in NOT_YET_FEASIBLE:
-        pytest.xfail(NOT_YET_FEASIBLE[name] + " (the human strategy fails at the same door segment)")
     task = make_task(name)
     robot = task.make_robot(0)
     res = run_strategy(task, robot, task.human_strategy(), stop_on_failure=True)
@@ -25,8 +21,6 @@ def test_human_strategy_fails_on_the_gap(name):
 
 @pytest.mark.parametrize("name", list(TASKS))
 def test_feasible_strategy_succeeds(name):
-    if name in NOT_YET_FEASIBLE:
-        pytest.xfail(NOT_YET_FEASIBLE[name])
     task = make_task(name)
     robot = task.make_robot(0)
     res = run_strategy(task, robot, task.feasible_strategies()[0])
