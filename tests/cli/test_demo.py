@@ -27,3 +27,14 @@ def test_run_with_the_safety_model_writes_a_trace(tmp_path: Path, capsys) -> Non
     assert main([*args, "--sqf-calibration", "prior"]) == 0
     assert "boxing / direct_sqf / seed 3" in capsys.readouterr().out
     assert Trace.load(out).of_type("segment")
+
+
+def test_run_rejects_bad_variants_with_one_line(capsys) -> None:  # type: ignore[no-untyped-def]
+    for extra, why in (
+        (["--style", "nostyle"], "unknown style"),
+        (["--layout", "bookshelf"], "has no layouts"),
+    ):
+        assert main(["run", "--task", "boxing", *extra]) == 2
+        assert why in capsys.readouterr().err
+    assert main(["run", "--task", "shelving", "--layout", "nolayout"]) == 2
+    assert "unknown layout" in capsys.readouterr().err

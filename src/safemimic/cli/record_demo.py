@@ -23,39 +23,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from safemimic.demos.generator import DemoConfig, write_demo
-    from safemimic.tasks.base import STYLES
-    from safemimic.tasks.registry import TASKS, make_task
+    from safemimic.tasks.registry import TASKS, make_task, variant_error
     from safemimic.video.track import TrackNoise
 
-    if args.task not in TASKS:
-        print(
-            f"safemimic record-demo: unknown task {args.task!r}; valid tasks: {', '.join(TASKS)}",
-            file=sys.stderr,
-        )
+    err = variant_error(args.task, args.style, args.layout)
+    if err:
+        print(f"safemimic record-demo: {err}", file=sys.stderr)
         return 2
-    if args.style not in STYLES:
-        print(
-            f"safemimic record-demo: unknown style {args.style!r}; valid styles: {', '.join(STYLES)}",
-            file=sys.stderr,
-        )
-        return 2
-    cls = TASKS[args.task]
-    config = cls.default_config()
+    config = TASKS[args.task].default_config()
     if args.layout is not None:
-        if not hasattr(config, "layout"):
-            print(
-                f"safemimic record-demo: task {args.task!r} has no layouts (only shelving does)",
-                file=sys.stderr,
-            )
-            return 2
-        from safemimic.tasks.shelving import LAYOUTS
-
-        if args.layout not in LAYOUTS:
-            print(
-                f"safemimic record-demo: unknown layout {args.layout!r}; valid: {', '.join(LAYOUTS)}",
-                file=sys.stderr,
-            )
-            return 2
         config = dataclasses.replace(config, layout=args.layout)
     demo = DemoConfig(style=args.style, keyframes=args.keyframes)
     if args.clean:

@@ -34,14 +34,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from safemimic.evaluation.binding import prepare_trial
+    from safemimic.evaluation.il import ILCheckpointError
     from safemimic.evaluation.methods import METHODS, run_method
     from safemimic.evaluation.risk_loader import load_risk
     from safemimic.exploration.trace import Trace
     from safemimic.safety.checkpoint import CheckpointError
-    from safemimic.tasks.registry import TASKS
+    from safemimic.tasks.registry import variant_error
 
-    if args.task not in TASKS:
-        print(f"safemimic run: unknown task {args.task!r}; choose from {', '.join(TASKS)}", file=sys.stderr)
+    err = variant_error(args.task, args.style, args.layout)
+    if err:
+        print(f"safemimic run: {err}", file=sys.stderr)
         return 2
     if args.method not in METHODS:
         print(
@@ -63,7 +65,11 @@ def run(args: argparse.Namespace) -> int:
         from safemimic.exploration.rerun_recorder import RerunRecorder
 
         recorder = RerunRecorder(args.rerun)
-    result, trace = run_method(args.method, trial, risk, seed=args.seed, trace=trace, recorder=recorder)
+    try:
+        result, trace = run_method(args.method, trial, risk, seed=args.seed, trace=trace, recorder=recorder)
+    except ILCheckpointError as exc:
+        print(f"safemimic run: {exc}", file=sys.stderr)
+        return 2
     if recorder is not None:
         recorder.close()
     if args.trace is not None:

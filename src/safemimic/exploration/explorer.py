@@ -311,7 +311,7 @@ class Explorer:
         ``look_pans`` and the views' raw points (all in the base frame) are merged, then the head returns
         to the default view."""
         obs = self.robot.observe(dense=True)
-        look = getattr(self.robot, "look", None)
+        look = getattr(self.robot, "look", None)  # a robot without a pan head (a toy) keeps one view
         if look is None or obs.raw_points is None or obs.raw_segmentation is None:
             return obs
         if self._target_points(obs, seg) >= self.config.min_target_points:
@@ -507,8 +507,9 @@ class Explorer:
                     )
                     self._segment = grasp.index
                     self._unwind(grasp.mark)
-                    for k in range(grasp.index, n):
+                    for k in range(grasp.index, n):  # undone by the unwind: no longer achieved
                         done[k] = False
+                        outcomes[k].success = False
                     if not self._next_grasp(grasp, segments[grasp.index]):
                         stopped = f"no grasp mode of {segments[grasp.index].name} worked"
                         break

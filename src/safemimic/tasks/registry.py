@@ -29,6 +29,23 @@ def make_task(name: str, config: object = None) -> Task:
     return cls(config)
 
 
+def variant_error(name: str, style: str = "default", layout: str | None = None) -> str:
+    """Why ``(name, style, layout)`` is not a task variant the demos can perform ("" if it is)."""
+    from safemimic.tasks.base import STYLES  # noqa: PLC0415
+    from safemimic.tasks.shelving import LAYOUTS  # noqa: PLC0415
+
+    if name not in TASKS:
+        return f"unknown task {name!r}; valid tasks: {', '.join(TASKS)}"
+    if style not in STYLES:
+        return f"unknown style {style!r}; valid styles: {', '.join(STYLES)}"
+    if layout is not None:
+        if not hasattr(TASKS[name].default_config(), "layout"):
+            return f"task {name!r} has no layouts (only shelving does)"
+        if layout not in LAYOUTS:
+            return f"unknown layout {layout!r}; valid: {', '.join(LAYOUTS)}"
+    return ""
+
+
 def scene_factories() -> dict[str, Callable[[], Scene]]:
     """Task name -> a function building a fresh scene of it (for evaluation-only task transitions)."""
 
