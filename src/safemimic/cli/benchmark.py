@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from safemimic.cli.options import add_safety_arguments
+
 HELP = (
     "Run SafeMimic and the baselines over tasks x methods x trials; write results.json/.md and success.png."
 )
@@ -22,15 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=5, help="trials per task and method (paper: 5)")
     parser.add_argument("--seed", type=int, default=0, help="first seed; trial k uses seed + k")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark"))
-    parser.add_argument(
-        "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
-    )
-    parser.add_argument(
-        "--sqf-calibration",
-        default="raw",
-        choices=["raw", "prior"],
-        help="raw: class-weighted probabilities (conservative); prior: class-weight prior shift undone",
-    )
+    add_safety_arguments(parser)
     parser.add_argument(
         "--experiment",
         default="tasks",

@@ -12,6 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from safemimic.cli.options import add_safety_arguments
+
 HELP = "SafeMimic end to end on the default task (parse the demo, adapt safely, report, write a Rerun file)."
 DEFAULT_TASK = "boxing"
 
@@ -25,16 +27,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="benchmark seed 100 (with the prior-corrected SQF it succeeds; seed 101 stops at the grasp)",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
-    parser.add_argument(
-        "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
-    )
-    parser.add_argument(
-        "--sqf-calibration",
-        default="prior",
-        choices=["raw", "prior"],
-        help="prior (default here): the class weighting's prior shift undone, so Q_safe is a failure "
-        "probability; raw: the class-weighted outputs (the benchmark's default, more conservative)",
-    )
+    # prior here: the class weighting's shift undone, Q_safe read as a failure probability (the
+    # benchmark's default stays raw, the more conservative reading)
+    add_safety_arguments(parser, calibration="prior")
 
 
 def ensure_checkpoint(ckpt: Path | None, out: Path) -> Path | None:

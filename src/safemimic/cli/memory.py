@@ -22,7 +22,6 @@ def _csv(value: str) -> list[str]:
     return [v.strip() for v in value.split(",") if v.strip()]
 
 
-EXPLORERS = ("safemimic", "explore_no_sqf")
 METHOD_HELP = (
     "the explorer the memory serves: safemimic (the paper) or explore_no_sqf (Algorithm 1 with no safety "
     "model: measures the memory's effect on the search alone)"
@@ -30,6 +29,8 @@ METHOD_HELP = (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from safemimic.memory.experiment import EXPLORERS  # the verb needs torch anyway
+
     sub = parser.add_subparsers(dest="action", metavar="{train,eval}")
     t = sub.add_parser("train", help="train the memory (from records, or from new initial SafeMimic runs)")
     t.add_argument("--records", type=Path, nargs="*", default=[], help="records .npz files to train on")

@@ -7,6 +7,8 @@ import json
 import sys
 from pathlib import Path
 
+from safemimic.cli.options import add_safety_arguments
+
 HELP = "Run SafeMimic (or a baseline) on one task: parse its demonstration, adapt, report."
 
 
@@ -18,15 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--style", default="default", help="demonstrator style")
     parser.add_argument("--layout", default=None, help="environment layout (shelving)")
-    parser.add_argument(
-        "--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)"
-    )
-    parser.add_argument(
-        "--sqf-calibration",
-        default="raw",
-        choices=["raw", "prior"],
-        help="raw: class-weighted probabilities (conservative); prior: class-weight prior shift undone",
-    )
+    add_safety_arguments(parser)
     parser.add_argument("--trace", type=Path, default=None, help="write the exploration trace (JSON) here")
     parser.add_argument("--rerun", type=Path, default=None, help="write a Rerun recording (.rrd) here")
     parser.add_argument("--json", action="store_true", help="print the result as JSON")

@@ -14,6 +14,9 @@ def default_checkpoint_path() -> Path:
     return Path(str(resources.files("safemimic.safety").joinpath("checkpoints", DEFAULT_CHECKPOINT)))
 
 
+CALIBRATIONS = ("raw", "prior")  # how the SQF's outputs are read (see load_risk)
+
+
 def load_risk(path: str | Path | None = None, threads: int = 2, calibration: str = "raw") -> Any:
     """A ``SafetyEnsemble`` (``.risks(obs, actions) -> (m, K)``) from ``path`` or the default checkpoint.
 
@@ -33,7 +36,7 @@ def load_risk(path: str | Path | None = None, threads: int = 2, calibration: str
             f"no safety checkpoint at {p}: train one with `safemimic collect --out data.h5` then "
             "`safemimic train-sqf --data data.h5 --out sqf.pt`, and pass --ckpt sqf.pt"
         )
-    if calibration not in ("raw", "prior"):
+    if calibration not in CALIBRATIONS:
         raise ValueError(f"calibration must be 'raw' or 'prior', got {calibration!r}")
     ckpt = load_checkpoint(p)
     if calibration == "raw":

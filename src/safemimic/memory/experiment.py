@@ -446,6 +446,9 @@ def run_experiment(
 # -- the simulator backend ------------------------------------------------------------------------------
 
 
+EXPLORERS = ("safemimic", "explore_no_sqf")  # the methods a memory can serve (Algorithm 1 with / without SQF)
+
+
 class SimBackend:
     """``safemimic.evaluation``: ``prepare_trial`` + ``run_method(method, ...)`` (``safemimic`` by default;
     ``explore_no_sqf`` runs Algorithm 1 without a safety model, ``risk`` unused).
@@ -462,7 +465,7 @@ class SimBackend:
         cache: Path | None = None,
         method: str = "safemimic",
     ) -> None:
-        if method not in ("safemimic", "explore_no_sqf"):
+        if method not in EXPLORERS:
             raise ValueError(f"the memory serves an explorer: safemimic or explore_no_sqf, not {method!r}")
         self.method = method
         self.risk = risk
