@@ -13,6 +13,7 @@ translates it (``safemimic.video``, ``safemimic.translation``), and binds each p
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,7 @@ class Trial:
     warnings: list[str] = field(default_factory=list)
 
 
+@functools.cache
 def demo_code_hash() -> str:
     """Short hash of the code a cached demonstration depends on (tasks, scenes, the demo generator and
     the track format): a change there makes every cached demonstration stale."""

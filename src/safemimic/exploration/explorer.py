@@ -25,7 +25,12 @@ import mujoco
 import numpy as np
 
 from safemimic.exploration.config import ExplorationConfig
-from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler, pose_distance_matrix
+from safemimic.exploration.grasp_modes import (
+    GraspCandidate,
+    GraspModeSampler,
+    GraspSamplerConfig,
+    pose_distance_matrix,
+)
 from safemimic.exploration.risk import RiskModel, ZeroRisk
 from safemimic.exploration.success import SuccessDetector
 from safemimic.exploration.trace import Trace
@@ -165,7 +170,10 @@ class Explorer:
         self.rng = np.random.default_rng(seed)
         self.trace = trace if trace is not None else Trace()
         self.observer = observer
-        self.grasp_sampler = grasp_sampler or GraspModeSampler()
+        # the sampler checks the sweep from where the approach starts: the transit point
+        self.grasp_sampler = grasp_sampler or GraspModeSampler(
+            GraspSamplerConfig(pregrasp_distance=self.config.transit_distance)
+        )
         self.recorder = recorder  # optional visualiser: on_candidates(event, obs), on_event(event)
         self.stack: list[_Step] = []
         self.actions_executed = 0

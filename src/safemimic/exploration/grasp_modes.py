@@ -61,7 +61,7 @@ class GraspSamplerConfig:
     finger_clearance: float = 0.012  # m of finger thickness outside the opening
     palm_half: tuple[float, float] = (0.035, 0.065)  # x, y half sizes of the palm, m
     pad_half_width: float = 0.02  # m across the pads (x)
-    pregrasp_distance: float = 0.22  # m (swept volume checked from here: the explorer's transit distance)
+    pregrasp_distance: float = 0.22  # m (swept volume checked from here; the explorer passes its transit)
     num_seeds: int = 12  # surface points a local grasp is centred on
     max_object_points: int = 3000  # object points kept (random subset above this) for the geometry
     antipodal_angle: float = 0.52  # rad (30 deg): a pad's contact normal within this of the closing axis
@@ -108,7 +108,7 @@ class GraspModeSampler:
             x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
             o = obj @ rot  # (N, 3): object points along the candidate's x (pad width), y (closing), z
             for p in seeds @ rot:
-                cand = self._local_candidate(o - p, obj, normals @ y, scene, p, rot)
+                cand = self._local_candidate(o - p, normals @ y, scene, p, rot)
                 if cand is None:
                     continue
                 centre, width, support = cand
@@ -158,7 +158,6 @@ class GraspModeSampler:
     def _local_candidate(
         self,
         rel: np.ndarray,
-        obj: np.ndarray,
         n_close: np.ndarray,
         scene: np.ndarray,
         p: np.ndarray,
@@ -166,8 +165,8 @@ class GraspModeSampler:
     ) -> tuple[np.ndarray, float, float] | None:
         """The grasp around seed ``p`` (3,) (candidate-frame coordinates) or None.
 
-        ``rel`` (N, 3): object points minus ``p`` in the candidate frame; ``obj``, ``scene``: (N, 3) and
-        (S, 3) base-frame points; ``n_close`` (N,): surface normals dotted with the closing axis.
+        ``rel`` (N, 3): object points minus ``p`` in the candidate frame; ``scene`` (S, 3): base-frame
+        points of everything else; ``n_close`` (N,): surface normals dotted with the closing axis.
         Returns (grasp centre (3,) in the base frame, width m, antipodal support in [0, 1])."""
         c = self.config
         open_half = c.max_width / 2 + 0.005
@@ -186,11 +185,21 @@ class GraspModeSampler:
             return None
         cx = float(rel[local, 0].mean())
         cy = float((ly.max() + ly.min()) / 2)
-        centre = rot @ (p + np.array([cx, cy, cz]))  # base frame
-        for pts, is_scene in ((obj, False), (scene, True)):
-            if pts.shape[0] == 0:
+        # Antipodal (GPD's test): where a pad touches, the surface faces along the closing axis. One
+        # camera rarely sees both contact faces (a box's back face is hidden), so one facing side is
+        # required; an edge pinched diagonally has faces at 45 degrees on both sides and slips out.
+        lo, hi = ly.min(), ly.max()
+        facing = np.abs(n_close[local]) > np.cos(c.antipodal_angle)
+        fracs = [float(np.mean(facing[side])) for side in (ly < lo + 0.01, ly > hi - 0.01)]
+        support = max(fracs)
+        if support < c.min_antipodal:
+            return None
+        offset = np.array([cx, cy, cz])
+        centre = rot @ (p + offset)  # base frame
+        # the sweep (the costly test, last): (., 3) points in the candidate frame around the grasp centre
+        for q, is_scene in ((rel - offset, False), ((scene - centre) @ rot, True)):
+            if q.shape[0] == 0:
                 continue
-            q = (pts - centre) @ rot  # (., 3) in the candidate frame around the grasp centre
             sx, sy, sz = q[:, 0], q[:, 1], q[:, 2]
             fingers = (
                 (np.abs(sx) < c.pad_half_width)
@@ -207,15 +216,6 @@ class GraspModeSampler:
                 hit |= between & (sz < c.pad_half_length + 0.01) & (sz > -c.pregrasp_distance - 0.02)
             if hit.any():
                 return None
-        # Antipodal (GPD's test): where a pad touches, the surface faces along the closing axis. One
-        # camera rarely sees both contact faces (a box's back face is hidden), so one facing side is
-        # required; an edge pinched diagonally has faces at 45 degrees on both sides and slips out.
-        lo, hi = ly.min(), ly.max()
-        facing = np.abs(n_close[local]) > np.cos(c.antipodal_angle)
-        fracs = [float(np.mean(facing[side])) for side in (ly < lo + 0.01, ly > hi - 0.01)]
-        support = max(fracs)
-        if support < c.min_antipodal:
-            return None
         return centre, width, support
 
     def modes(
