@@ -73,3 +73,14 @@ def test_proprio_layout(free_robot: MujocoRobot) -> None:
     np.testing.assert_allclose(p[:7], o.ee_pose, atol=1e-6)
     assert p[8:14].sum() == 1.0
     assert o.gripper_opening == pytest.approx(0.09, abs=2e-3)
+
+
+def test_look_points_the_head_and_returns(tabletop_robot: MujocoRobot) -> None:
+    """The head pans (a sensing motion) and ``look()`` restores the default view; bad angles are refused."""
+    pan_q = tabletop_robot.model.joint("head_1_joint").qposadr[0]
+    tabletop_robot.look(0.5)
+    assert abs(tabletop_robot.data.qpos[pan_q] - 0.5) < 0.05
+    tabletop_robot.look()
+    assert abs(tabletop_robot.data.qpos[pan_q]) < 0.05
+    with pytest.raises(ValueError, match="finite angles"):
+        tabletop_robot.look(float("nan"))

@@ -303,6 +303,9 @@ class MujocoRobot:
 
         A sensing motion (the head carries only the camera): it changes what ``observe`` sees, not the
         arm, base or objects. ``look()`` returns to the default view the safety model was trained on."""
+        values = (pan, duration) if tilt is None else (pan, tilt, duration)
+        if not all(np.isfinite(v) for v in values) or duration < 0:
+            raise ValueError(f"look needs finite angles and a non-negative duration, got {values}")
         m, d = self.model, self.data
         jp, jt = m.joint("head_1_joint"), m.joint("head_2_joint")
         pan = float(np.clip(pan, *m.jnt_range[jp.id]))
