@@ -1,10 +1,13 @@
 """Algorithm 1 on toy problems with known safe paths."""
 
+import dataclasses
+
 import numpy as np
 
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
 from safemimic.exploration.explorer import sample_around
 from safemimic.world.action import Action
+from safemimic.world.robot.interface import JointState
 from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
 
 
@@ -98,3 +101,56 @@ def test_gives_up_when_nothing_is_safe() -> None:
     res = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig()).run([seg])
     assert not res.success and res.stopped and robot.collisions == 0
     assert res.actions_executed == 0
+
+
+class _BlockedRobot(ToyRobot):
+    """A toy whose motions into x > 0.15 are blocked: the tool stays put and reports the tracking error
+    (what a real arm pressed against an unseen obstacle shows); its risk model sees nothing."""
+
+    def act(self, action: Action):  # type: ignore[no-untyped-def]
+        target = self.pos + action.ee_translation
+        if not action.is_gripper and target[0] > 0.15:
+            self.collisions += 1
+            out = super().act(Action.ee([0.0, 0.0, 0.0]))
+            return dataclasses.replace(out, tracking_error=float(np.linalg.norm(action.ee_translation)))
+        return super().act(action)
+
+
+def test_sensed_failure_is_undone_at_once() -> None:
+    """The reflex: a blocked motion the safety model missed is undone and the next candidate tried; with
+    the reflex off (the paper's Algorithm 1) the explorer goes on from the blocked state."""
+    seqs = np.zeros((2, 2, 10))
+    seqs[0, :, 0] = 0.1  # straight on: the second step is blocked
+    seqs[1, :, 1] = 0.1  # sideways: free
+    for reflex in (True, False):
+        robot = _BlockedRobot()
+        goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[1] >= 0.19})
+        seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
+        trace = Trace()
+        cfg = ExplorationConfig(sensed_failure_reflex=reflex)
+        res = Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace).run([seg])
+        reasons = [e["reason"] for e in trace.of_type("backtrack")]
+        sensed = [r for r in reasons if r.startswith("sensed failure: motion blocked")]
+        assert res.success
+        assert len(sensed) == (1 if reflex else 0)
+        assert robot.collisions == 1
+
+
+class _LimitedRobot(ToyRobot):
+    """A toy whose one joint follows the tool's x and ends at 0.15 (its figures say so)."""
+
+    def joint_state(self) -> JointState:
+        return JointState(("j",), self.pos[:1].copy(), np.zeros(1), limits=np.array([[-1.0, 0.15]]))
+
+
+def test_reflex_undoes_a_motion_into_a_joint_limit() -> None:
+    seqs = np.zeros((2, 2, 10))
+    seqs[0, :, 0] = 0.07  # straight on: the second step ends 0.01 from the joint's end
+    seqs[1, :, 1] = 0.1  # sideways: free
+    robot = _LimitedRobot()
+    goal = PredicateSuccess({"reach": lambda: robot.pos[1] >= 0.19})
+    seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
+    trace = Trace()
+    res = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(), trace=trace).run([seg])
+    reasons = [e["reason"] for e in trace.of_type("backtrack")]
+    assert res.success and any(r.startswith("sensed failure: j 0.010 from its limit") for r in reasons)

@@ -24,6 +24,8 @@ TINY: dict[str, object] = dict(
     action_mlp=(16, 16, 16, 16),
     proprio_mlp=(16, 16, 16, 16),
     head_mlp=(32,),
+    local_neighbours=8,
+    local_mlp=(16,),
 )
 
 

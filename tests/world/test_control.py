@@ -4,7 +4,7 @@ import mink
 import numpy as np
 
 from safemimic.world.action import Action
-from safemimic.world.control.ik import ArmIK
+from safemimic.world.control.ik import ArmIK, IKConfig
 from safemimic.world.robot.mujoco_robot import HOME_RIGHT, MujocoRobot
 from safemimic.world.scenes import TabletopScene
 
@@ -77,3 +77,17 @@ def test_grasp_lift_and_hold_box() -> None:
     assert abs(r.data.xpos[box][2] - z1) < 0.005
     assert r.holding == box
     assert not any(s.unsafe for s in r.monitor.history), [s.describe() for s in r.monitor.history]
+
+
+def test_ik_keeps_the_soft_limit_margin() -> None:
+    """A target out of reach drives joints towards their limits: the IK stops ``limit_margin`` inside
+    (soft limits), so the joint-limit detector's 0.02 rad zone is never commanded."""
+    ik = ArmIK(config=IKConfig(limit_margin=0.05))
+    q0 = np.asarray(HOME_RIGHT)
+    start = ik.forward(q0)
+    margin = ik.config.limit_margin
+    ranges = np.array([ik.model.joint(n).range for n in ik.joints])
+    for offset in ([0.0, 0.0, 0.6], [0.0, 0.0, -0.9], [0.5, -0.6, 0.0]):
+        target = mink.SE3.from_rotation_and_translation(start.rotation(), start.translation() + offset)
+        q = ik.solve(target, q0).q
+        assert np.all(q >= ranges[:, 0] + margin - 1e-6) and np.all(q <= ranges[:, 1] - margin + 1e-6), offset

@@ -40,7 +40,7 @@ from safemimic.world.action import (
     clip_to_limits,
 )
 from safemimic.world.observation import Observation
-from safemimic.world.robot.interface import Robot
+from safemimic.world.robot.interface import JointState, Robot
 
 NAVIGATION, GRASPING, MANIPULATION = "navigation", "grasping", "manipulation"
 
@@ -105,6 +105,17 @@ class _GraspContext:
     modes: list[GraspCandidate]
     mark: int  # stack length before this grasp segment executed anything
     tried: int = 0
+    executed: list[GraspCandidate] = field(default_factory=list)  # the grasps tried so far
+
+
+REPEAT_DISTANCE = 0.3  # pose distance (``pose_distance_matrix`` units) under which two grasps are one
+
+
+def _repeats(g: GraspCandidate, tried: list[GraspCandidate]) -> bool:
+    """Whether ``g`` is (nearly) a grasp in ``tried``: the same mode would be executed twice."""
+    if not tried:
+        return False
+    return bool(np.min(pose_distance_matrix([g, *tried])[0, 1:]) < REPEAT_DISTANCE)
 
 
 class _Abort(Exception):
@@ -239,6 +250,35 @@ class Explorer:
         while len(self.stack) > mark:
             self._undo_last(count=False)
 
+    def _sensed_failure(self, out: Any, before: JointState | None = None) -> str:
+        """What the robot's own sensors say went wrong in the action that gave ``out`` ("" if nothing,
+        or if the reflex is off): a blocked motion, a wrench over the F/T limit, or a torso/arm joint
+        driven to within ``sensed_joint_margin`` of its range end (compared with ``before``, the joint
+        state before the action, so a posture that starts there is not undone forever). Never the
+        simulator's failure detectors."""
+        c = self.config
+        if not c.sensed_failure_reflex:
+            return ""
+        if before is not None and before.limits is not None:
+            after = self.robot.joint_state()
+            lim = before.limits
+            if after.positions.shape == before.positions.shape and lim.shape == (len(before.names), 2):
+                with np.errstate(invalid="ignore"):
+                    gap_after = np.minimum(after.positions - lim[:, 0], lim[:, 1] - after.positions)
+                    gap_before = np.minimum(before.positions - lim[:, 0], lim[:, 1] - before.positions)
+                    near = (gap_after < c.sensed_joint_margin) & (gap_after < gap_before)
+                if near.any():
+                    k = int(np.argmax(near))
+                    return f"{after.names[k]} {gap_after[k]:.3f} from its limit"
+        track = float(getattr(out, "tracking_error", 0.0))
+        ik = float(getattr(out, "ik_error", 0.0))
+        if track > ik + c.blocked_tolerance:
+            return f"motion blocked: tracking error {track:.3f} m (IK residual {ik:.3f} m)"
+        ft_bin = getattr(self.robot.observe(), "ft_bin", 0)
+        if int(ft_bin) >= c.sensed_ft_bin:
+            return f"wrist wrench in F/T bin {int(ft_bin)}"
+        return ""
+
     def _succeeded(self, seg: SegmentGoal) -> bool:
         return bool(self.success.check(seg.name, self.robot))
 
@@ -281,7 +321,16 @@ class Explorer:
             if self._budget_used >= self.config.max_actions_per_mode:
                 raise _Abort()
             self.explored += 1
-            self._do_action(Action(cands[i]), float(q[i]))
+            reads = getattr(self.robot, "joint_state", None)  # a stub robot may have no encoders
+            before = reads() if self.config.sensed_failure_reflex and reads is not None else None
+            out = self._do_action(Action(cands[i]), float(q[i]))
+            sensed = self._sensed_failure(out, before)
+            if sensed:
+                self.trace.add(
+                    "backtrack", segment=self._segment, to="step", reason=f"sensed failure: {sensed}"
+                )
+                self._undo_last()
+                continue
             early = self.config.check_success_every_action and seg.kind == MANIPULATION
             if early and self._succeeded(seg):
                 return True
@@ -464,9 +513,14 @@ class Explorer:
             g = planned
             if mode > 0:
                 self.grasp_switches += 1
-                fresh = self._grasp_modes(seg)
-                if fresh:  # the fresh candidate nearest the planned mode (the modes' pose distance)
+                # The fresh candidate nearest the planned mode (the modes' pose distance), never one
+                # that repeats a grasp already tried (two planned modes could both be nearest to it).
+                fresh = [f for f in self._grasp_modes(seg) if not _repeats(f, ctx.executed)]
+                if fresh:
                     g = fresh[int(np.argmin(pose_distance_matrix([planned, *fresh])[0, 1:]))]
+                elif _repeats(planned, ctx.executed):
+                    continue
+            ctx.executed.append(g)
             if self._execute_grasp(g, mode):
                 return True
             self._unwind(ctx.mark)

@@ -9,9 +9,11 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``execute``: ``segment``, ``kind`` (``action`` | ``joints`` | ``grasp``), ``action`` ([10] or null),
   ``inverse`` (bool: a backtrack step), ``q_safe`` (float or null), ``ee`` ([3] base frame),
   ``base`` ([3] world), ``real_failures`` ({mode: reason}, filled in by the evaluation's observer);
-* ``backtrack``: ``segment``, ``to`` (``step`` | ``grasp``), ``reason``;
+* ``backtrack``: ``segment``, ``to`` (``step`` | ``segment`` | ``grasp``), ``reason`` ("no safe
+  continuation", "sensed failure: ..." for the sensed-failure reflex, ...);
 * ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``;
-* ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment).
+* ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment);
+* ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection).
 """
 
 from __future__ import annotations

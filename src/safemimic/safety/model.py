@@ -77,10 +77,29 @@ class SafetyModelConfig:
     proprio_dim: int = PROPRIO_DIM
     proprio_mlp: tuple[int, ...] = (64, 64, 64, 64)  # paper: 4-layer MLP encoder for proprioception
     head_mlp: tuple[int, ...] = (128, 64)  # hidden layers of the head; a last linear gives 2 logits
+    # Action-conditioned local geometry (ours, not in the paper; False gives the paper's network): for
+    # every candidate, the k points nearest the end effector's swept segment (in the hand's start and end
+    # frames) and the k points nearest the base's vertical axis after the base motion, each group through
+    # a small PointNet. Measured reason: with the global cloud code alone, arm collisions in the task
+    # scenes scored AUROC 0.53 -- a 128-d max-pooled code of the whole cloud does not resolve the
+    # centimetres between a finger and a box wall (docs/safety.md has both models' figures).
+    local_geometry: bool = True
+    local_neighbours: int = 32  # k points per local group
+    local_ee_scale: float = 0.2  # m, divides the hand-group coordinates
+    local_base_scale: float = 0.5  # m, divides the base-group coordinates
+    local_mlp: tuple[int, ...] = (32, 64, 64)  # shared MLP on the 7 features of each local point
     num_modes: int = NUM_FAILURE_MODES  # K networks in an ensemble, one per FailureMode
 
     def __post_init__(self) -> None:
-        for name in ("sa1_mlp", "sa2_mlp", "global_mlp", "action_mlp", "proprio_mlp", "head_mlp"):
+        for name in (
+            "sa1_mlp",
+            "sa2_mlp",
+            "global_mlp",
+            "action_mlp",
+            "proprio_mlp",
+            "head_mlp",
+            "local_mlp",
+        ):
             widths = getattr(self, name)
             # JSON round trips give lists; store tuples so the config stays hashable and comparable.
             as_tuple = tuple(int(w) for w in widths)
@@ -102,11 +121,17 @@ class SafetyModelConfig:
             raise ValueError("centroid and neighbour counts must be >= 1")
         if self.num_modes < 1:
             raise ValueError("num_modes must be >= 1")
+        if self.local_neighbours < 1:
+            raise ValueError(f"local_neighbours must be >= 1, got {self.local_neighbours}")
+        if self.local_ee_scale <= 0 or self.local_base_scale <= 0:
+            raise ValueError("local_ee_scale and local_base_scale must be positive (metres)")
 
     @property
     def min_points(self) -> int:
         """Smallest cloud size the encoder accepts: SA1 samples this many distinct indices."""
-        return max(self.sa1_centroids, self.sa1_neighbours)
+        return max(
+            self.sa1_centroids, self.sa1_neighbours, self.local_neighbours if self.local_geometry else 1
+        )
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -163,19 +188,23 @@ class PointGrouping:
         sa2_offsets: (B, S2, k2, 3) SA1 centroid minus SA2 centroid, divided by ``sa2_radius``.
         sa2_xyz: (B, S2, 3) SA2 centroids, base frame, m (the global SA sees absolute positions: whether
             an obstacle is dangerous depends on where it is relative to the robot).
+        points: (B, N, 3) the clouds with their padding filled (:func:`fill_padding`); an empty cloud is
+            one point far behind the robot and below the floor (``EMPTY_CLOUD_POINT``), so the
+            action-conditioned local groups of :func:`local_groups` see nothing near the robot.
     """
 
     sa1_offsets: Tensor
     sa2_index: Tensor
     sa2_offsets: Tensor
     sa2_xyz: Tensor
+    points: Tensor
 
     @property
     def batch_size(self) -> int:
         return int(self.sa2_xyz.shape[0])
 
-    def tensors(self) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-        return (self.sa1_offsets, self.sa2_index, self.sa2_offsets, self.sa2_xyz)
+    def tensors(self) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+        return (self.sa1_offsets, self.sa2_index, self.sa2_offsets, self.sa2_xyz, self.points)
 
 
 def fill_padding(points: np.ndarray, points_valid: np.ndarray | None) -> np.ndarray:
@@ -238,7 +267,141 @@ def group_points(
     sa1_offsets = (_gather(pts, nb1) - xyz1.unsqueeze(2)) / config.sa1_radius  # (B, S1, k1, 3)
     nb2 = ball_query(xyz1, xyz2, config.sa2_radius, config.sa2_neighbours)  # (B, S2, k2)
     sa2_offsets = (_gather(xyz1, nb2) - xyz2.unsqueeze(2)) / config.sa2_radius  # (B, S2, k2, 3)
-    return PointGrouping(sa1_offsets=sa1_offsets, sa2_index=nb2, sa2_offsets=sa2_offsets, sa2_xyz=xyz2)
+    local = pts
+    if points_valid is not None:
+        empty = torch.from_numpy(np.asarray(points_valid).reshape(-1) == 0).to(device)  # (B,)
+        if bool(empty.any()):
+            far = torch.tensor(EMPTY_CLOUD_POINT, dtype=pts.dtype, device=device)
+            local = torch.where(empty.view(-1, 1, 1), far, pts)  # (B, N, 3)
+    return PointGrouping(
+        sa1_offsets=sa1_offsets, sa2_index=nb2, sa2_offsets=sa2_offsets, sa2_xyz=xyz2, points=local
+    )
+
+
+# ---------------------------------------------------------------------------------------------------
+# Action-conditioned local geometry (ours): which points lie along the hand's path and around the base
+# after a candidate action. Not learned; computed once per candidate and shared by the K networks.
+# ---------------------------------------------------------------------------------------------------
+
+EMPTY_CLOUD_POINT = (
+    -10.0,
+    0.0,
+    -10.0,
+)  # m, base frame, far behind and below: "nothing seen" in the local groups
+LOCAL_FEATURES = 7  # per local point: 3 coordinates in one frame, 3 in the other, 1 distance
+
+
+def quat_to_matrix(q: Tensor) -> Tensor:
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4), w x y z (normalised here)."""
+    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+    w, x, y, z = q.unbind(-1)
+    rows = (
+        (1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)),
+        (2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)),
+        (2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)),
+    )
+    return torch.stack([torch.stack(r, dim=-1) for r in rows], dim=-2)
+
+
+def rotvec_to_matrix(v: Tensor) -> Tensor:
+    """Rodrigues: rotation matrices (..., 3, 3) of rotation vectors (..., 3) (axis * angle, rad)."""
+    theta = v.norm(dim=-1, keepdim=True)  # (..., 1)
+    small = theta < 1e-6
+    k = v / torch.where(small, torch.ones_like(theta), theta)  # unit axis (any where theta ~ 0)
+    kx, ky, kz = k.unbind(-1)
+    zero = torch.zeros_like(kx)
+    cross = torch.stack(
+        [
+            torch.stack([zero, -kz, ky], -1),
+            torch.stack([kz, zero, -kx], -1),
+            torch.stack([-ky, kx, zero], -1),
+        ],
+        dim=-2,
+    )  # (..., 3, 3) [k]x
+    s, c = torch.sin(theta)[..., None], torch.cos(theta)[..., None]  # (..., 1, 1)
+    eye = torch.eye(3, dtype=v.dtype, device=v.device).expand_as(cross)
+    rot = eye + s * cross + (1 - c) * (cross @ cross)
+    skew = torch.stack(  # first order for tiny angles: I + [v]x
+        [
+            torch.stack([zero, -v[..., 2], v[..., 1]], -1),
+            torch.stack([v[..., 2], zero, -v[..., 0]], -1),
+            torch.stack([-v[..., 1], v[..., 0], zero], -1),
+        ],
+        dim=-2,
+    )
+    return torch.where(small[..., None], eye + skew, rot)
+
+
+def base_motion(twist: Tensor) -> tuple[Tensor, Tensor]:
+    """End pose of a constant body twist (..., 3) = (dx, dy, dyaw) integrated over the action (an arc,
+    as ``safemimic.world.action`` defines it) -> translation (..., 2) m and yaw (...,) rad, start frame."""
+    vx, vy, w = twist.unbind(-1)
+    small = w.abs() < 1e-6
+    ws = torch.where(small, torch.ones_like(w), w)
+    a = torch.where(small, 1 - w * w / 6, torch.sin(w) / ws)  # sin(w) / w
+    b = torch.where(small, w / 2, (1 - torch.cos(w)) / ws)  # (1 - cos(w)) / w
+    return torch.stack([a * vx - b * vy, b * vx + a * vy], dim=-1), w
+
+
+def local_groups(
+    points: Tensor, proprio: Tensor, action: Tensor, state_index: Tensor, config: SafetyModelConfig
+) -> tuple[Tensor, Tensor]:
+    """Action-conditioned local point groups of M candidates -> hand group and base group, each
+    (M, k, LOCAL_FEATURES) float32, k = ``config.local_neighbours``.
+
+    Args:
+        points: (B, N, 3) clouds (padding filled), base frame at the start of the action, m.
+        proprio: (B, PROPRIO_DIM); its first 7 entries are the end-effector pose (position, wxyz), base frame.
+        action: (M, ACTION_DIM) candidates (``safemimic.world.action`` layout).
+        state_index: (M,) long, the cloud each candidate is taken from.
+
+    The cloud is moved into the base frame at the end of the action (the inverse of the base motion);
+    the hand goes from its start ``s`` (start pose, carried along by the base) to ``e = p + dp`` with
+    orientation ``exp(dr) R``. Hand group: the k points nearest the segment ``s -> e``, each as its
+    coordinates in the hand's start frame and in its end frame (/ ``local_ee_scale``) and its distance
+    to the segment; a held object's points sit between the fingers in the start frame, which tells them
+    from obstacles. Base group: the k points horizontally nearest the base's vertical axis at the end,
+    as coordinates in the start and the end base frame and that horizontal distance (/ ``local_base_scale``).
+    """
+    k = config.local_neighbours
+    pts = points[state_index]  # (M, N, 3) start base frame
+    pose = proprio[state_index, :7]  # (M, 7)
+    p0, r0 = pose[:, :3], quat_to_matrix(pose[:, 3:7])  # (M, 3), (M, 3, 3)
+    t, yaw = base_motion(action[:, 6:9])  # (M, 2), (M,)
+    cy, sy = torch.cos(yaw), torch.sin(yaw)
+    # Rz(-yaw): start-frame vectors -> end-frame vectors.
+    zero, one = torch.zeros_like(cy), torch.ones_like(cy)
+    rz_inv = torch.stack(
+        [
+            torch.stack([cy, sy, zero], -1),
+            torch.stack([-sy, cy, zero], -1),
+            torch.stack([zero, zero, one], -1),
+        ],
+        dim=-2,
+    )  # (M, 3, 3)
+    shift = torch.cat([t, torch.zeros_like(t[:, :1])], dim=-1)  # (M, 3)
+    pts_end = (pts - shift[:, None]) @ rz_inv.transpose(1, 2)  # (M, N, 3) end base frame
+    s = ((p0 - shift)[:, None] @ rz_inv.transpose(1, 2))[:, 0]  # (M, 3) hand start, end base frame
+    e = p0 + action[:, 0:3]  # (M, 3) hand end, end base frame
+    r_end = rotvec_to_matrix(action[:, 3:6]) @ r0  # (M, 3, 3)
+
+    # Squared distances of every point to the hand's swept segment s -> e and to the base's vertical
+    # axis at the end; one top-k over both (M, N) arrays.
+    seg = e - s  # (M, 3)
+    rel = pts_end - s[:, None]  # (M, N, 3)
+    u = (rel @ seg[:, :, None])[..., 0] / (seg * seg).sum(-1, keepdim=True).clamp_min(1e-12)  # (M, N)
+    off = rel - u.clamp(0.0, 1.0)[..., None] * seg[:, None]  # (M, N, 3) point minus its foot on the segment
+    d2 = torch.cat([(off * off).sum(-1), (pts_end[..., :2] ** 2).sum(-1)], dim=0)  # (2M, N)
+    near2, idx = torch.topk(d2, k, dim=-1, largest=False, sorted=False)  # (2M, k)
+    m = pts.shape[0]
+    near = near2.sqrt()
+    rows = torch.arange(m, device=pts.device)[:, None]  # (M, 1)
+    hidx, bidx = idx[:m], idx[m:]  # (M, k) each
+    in_start = (pts[rows, hidx] - p0[:, None]) @ r0  # R0^T (p - p0), rows as vectors: (M, k, 3)
+    in_end = (pts_end[rows, hidx] - e[:, None]) @ r_end  # R_end^T (p - e)
+    hand = torch.cat([in_start, in_end, near[:m, :, None]], dim=-1) / config.local_ee_scale  # (M, k, 7)
+    base = torch.cat([pts[rows, bidx], pts_end[rows, bidx], near[m:, :, None]], dim=-1)  # (M, k, 7)
+    return hand, base / config.local_base_scale  # (M, k, 7) each
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -346,6 +509,10 @@ class SafetyQFunction(nn.Module):
         self.proprio = MLP(config.proprio_dim, config.proprio_mlp)
         self.action = MLP(config.action_dim, config.action_mlp)
         in_dim = self.cloud.out_dim + config.proprio_mlp[-1] + config.action_mlp[-1]
+        if config.local_geometry:
+            self.local_hand = MLP(LOCAL_FEATURES, config.local_mlp)  # PointNet on the hand group
+            self.local_base = MLP(LOCAL_FEATURES, config.local_mlp)  # PointNet on the base group
+            in_dim += 2 * config.local_mlp[-1]
         self.head = MLP(in_dim, (*config.head_mlp, 2), last_relu=False)
 
     def forward(
@@ -411,7 +578,14 @@ def stacked_forward(
     # Proprioception once per state, action per candidate; the cloud code is indexed, not recomputed.
     p = _mlp(proprio, params, "proprio", template.proprio)  # (K, B, Cp)
     a = _mlp(action / template.action_scale, params, "action", template.action)  # (K, M, Ca)
-    h = torch.cat([z[:, state_index], p[:, state_index], a], dim=-1)  # (K, M, C3 + Cp + Ca)
+    parts = [z[:, state_index], p[:, state_index], a]  # (K, M, C3), (K, M, Cp), (K, M, Ca)
+    if template.config.local_geometry:
+        hand, base = local_groups(g.points, proprio, action, state_index, template.config)  # (M, k, 7) each
+        kl = hand.shape[1]
+        for name, group in (("local_hand", hand), ("local_base", base)):
+            y = _mlp(group.reshape(m * kl, -1), params, name, getattr(template, name))  # (K, M*k, Cl)
+            parts.append(_max_pool(y.reshape(kk, m, kl, -1), dim=2))  # (K, M, Cl)
+    h = torch.cat(parts, dim=-1)  # (K, M, C3 + Cp + Ca [+ 2 Cl])
     return _mlp(h, params, "head", template.head)  # (K, M, 2)
 
 

@@ -26,6 +26,14 @@ class IKConfig:
     pos_tolerance: float = 5e-4  # m
     ori_tolerance: float = 5e-3  # rad
     solver: str = "daqp"  # the QP solver that mink's qpsolvers has here
+    # Soft joint limits: with a margin > 0 the IK keeps the torso and arm joints this far inside their
+    # ranges (rad; m for the torso lift), like a real arm controller's soft limits. Off by default (the
+    # tasks' embodiment gaps and the safety dataset assume the full ranges): measured with 0.05,
+    # SafeMimic's unsafe-action rate fell from 49 % to 26 % (7 tasks x 2 seeds, prior-calibrated
+    # local-geometry SQF), but the human strategies of shelving and store_in_drawer no longer reach the
+    # joint limit their gaps are made of, the feasible strategies of refrigerating and load_oven lose a
+    # pose they need, and 56 instead of 70 of 300 random poses in front of the robot are reachable.
+    limit_margin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -73,7 +81,14 @@ class ArmIK:
         cost[self.model.joint("torso_lift_joint").dofadr[0]] = self.config.torso_posture_cost
         self.posture_task = mink.PostureTask(self.model, cost=cost)
         self.freeze = mink.DofFreezingTask(self.model, dof_indices=frozen)
-        self.limits = [mink.ConfigurationLimit(self.model)]
+        # The margin is for the torso and arm only: the frozen joints (fingers, head, left arm) may rest
+        # within it of their limits, and a frozen joint the limit pushed inwards makes the QP infeasible.
+        # ``self.model`` is the IK's own copy, so widening their ranges by the margin changes nothing else.
+        own = {int(self.model.joint(n).id) for n in self.joints}
+        for j in range(self.model.njnt):
+            if j not in own and self.model.jnt_limited[j]:
+                self.model.jnt_range[j] += np.array([-self.config.limit_margin, self.config.limit_margin])
+        self.limits = [mink.ConfigurationLimit(self.model, min_distance_from_limits=self.config.limit_margin)]
 
     def set_joints(self, q: np.ndarray) -> None:
         """Set the IK model's torso + arm joints to ``q`` (8,)."""

@@ -20,6 +20,9 @@ class JointState:
     names: tuple[str, ...]
     positions: np.ndarray  # (J,) rad or m
     velocities: np.ndarray  # (J,)
+    # (J, 2) lower, upper position limits of the joints whose range ends are the robot's joint limits
+    # (torso and arm: the robot's own figures), NaN for the others; None if the robot does not say.
+    limits: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

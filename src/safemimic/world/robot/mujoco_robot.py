@@ -183,7 +183,14 @@ class MujocoRobot:
         names = tuple(m.joint(i).name for i in range(m.njnt) if m.jnt_type[i] != mujoco.mjtJoint.mjJNT_FREE)
         qa = np.array([m.joint(n).qposadr[0] for n in names])
         va = np.array([m.joint(n).dofadr[0] for n in names])
-        return JointState(names=names, positions=d.qpos[qa].copy(), velocities=d.qvel[va].copy())
+        limits = np.full((len(names), 2), np.nan)
+        chain = set(self.world.arm_joints)
+        for i, n in enumerate(names):
+            if n in chain:
+                limits[i] = m.joint(n).range
+        return JointState(
+            names=names, positions=d.qpos[qa].copy(), velocities=d.qvel[va].copy(), limits=limits
+        )
 
     @property
     def holding(self) -> int:
