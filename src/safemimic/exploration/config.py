@@ -38,14 +38,15 @@ class ExplorationConfig:
     # safe): an explored action after which the robot's own sensors report trouble -- the wrist F/T in
     # its top bin (over the limit), a motion blocked (tracking error more than ``blocked_tolerance``
     # beyond the IK residual: a base or an arm pressed against something), or a torso/arm joint moved
-    # to within ``sensed_joint_margin`` of its range end (the encoders and the robot's own figures) --
+    # to within ``sensed_joint_margin`` of its range end (the encoders and the model's joint ranges) --
     # is undone at once and the next candidate tried. Without it one collision the SQF missed left the
     # robot pressed against the furniture for the rest of the segment (shelving: 36 base-collision
     # actions against the counter).
     sensed_failure_reflex: bool = True
     blocked_tolerance: float = 0.01  # m (free motions track within 1.3 mm: arm and base, measured)
     sensed_ft_bin: int = 5  # F/T bin at or above which the wrench counts as a sensed failure
-    sensed_joint_margin: float = 0.02  # rad (m for the torso lift) from a joint's range end
+    sensed_joint_margin: float = 0.02  # rad (m for the torso lift) from a range end; the same zone as the
+    # simulator's joint-limit detector (a real robot's soft limit would be set there too)
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
     grasp_base_offsets: tuple[tuple[float, float], ...] = tuple(

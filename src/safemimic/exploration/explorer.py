@@ -266,7 +266,8 @@ class Explorer:
                 with np.errstate(invalid="ignore"):
                     gap_after = np.minimum(after.positions - lim[:, 0], lim[:, 1] - after.positions)
                     gap_before = np.minimum(before.positions - lim[:, 0], lim[:, 1] - before.positions)
-                    near = (gap_after < c.sensed_joint_margin) & (gap_after < gap_before)
+                    # moved towards the end by > 1 mm: controller sag at a resting posture is no motion
+                    near = (gap_after < c.sensed_joint_margin) & (gap_after < gap_before - 1e-3)
                 if near.any():
                     k = int(np.argmax(near))
                     return f"{after.names[k]} {gap_after[k]:.3f} from its limit"
@@ -325,6 +326,8 @@ class Explorer:
             before = reads() if self.config.sensed_failure_reflex and reads is not None else None
             out = self._do_action(Action(cands[i]), float(q[i]))
             sensed = self._sensed_failure(out, before)
+            if sensed and self._succeeded(seg):  # blocked where the goal holds (a drawer pushed shut)
+                return True
             if sensed:
                 self.trace.add(
                     "backtrack", segment=self._segment, to="step", reason=f"sensed failure: {sensed}"
@@ -508,18 +511,18 @@ class Explorer:
         from a fresh observation (the object may have moved) and matched to the planned ones by approach."""
         while ctx.modes:
             planned = ctx.modes.pop(0)
-            mode = ctx.tried
-            ctx.tried += 1
             g = planned
-            if mode > 0:
-                self.grasp_switches += 1
+            if ctx.tried > 0:
                 # The fresh candidate nearest the planned mode (the modes' pose distance), never one
                 # that repeats a grasp already tried (two planned modes could both be nearest to it).
                 fresh = [f for f in self._grasp_modes(seg) if not _repeats(f, ctx.executed)]
                 if fresh:
                     g = fresh[int(np.argmin(pose_distance_matrix([planned, *fresh])[0, 1:]))]
                 elif _repeats(planned, ctx.executed):
-                    continue
+                    continue  # nothing new to try for this mode
+                self.grasp_switches += 1
+            mode = ctx.tried
+            ctx.tried += 1
             ctx.executed.append(g)
             if self._execute_grasp(g, mode):
                 return True

@@ -347,7 +347,7 @@ def local_groups(
     points: Tensor, proprio: Tensor, action: Tensor, state_index: Tensor, config: SafetyModelConfig
 ) -> tuple[Tensor, Tensor]:
     """Action-conditioned local point groups of M candidates -> hand group and base group, each
-    (M, k, LOCAL_FEATURES) float32, k = ``config.local_neighbours``.
+    (M, k, LOCAL_FEATURES) in the inputs' dtype, k = ``config.local_neighbours``.
 
     Args:
         points: (B, N, 3) clouds (padding filled), base frame at the start of the action, m.
@@ -596,7 +596,8 @@ class SafetyEnsemble(nn.Module):
     new leading dimension and :func:`stacked_forward` evaluates all of them with one batched matmul per
     layer (a Python loop over K networks would pay K times the per-operation overhead, which dominates
     on CPU at these sizes). The cloud grouping is computed once and shared by the K networks; each
-    network encodes the cloud once per state and the m candidate actions index that encoding.
+    network encodes the cloud once per state and the m candidate actions index that encoding (the
+    local groups of :func:`local_groups`, with no learned part, are gathered per candidate).
     Stacking keeps the autograd graph, so the same pass trains the K networks: the loss is a sum over
     networks with disjoint parameters, so each network receives the gradient of its own loss only.
     """

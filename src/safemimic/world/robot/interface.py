@@ -21,7 +21,7 @@ class JointState:
     positions: np.ndarray  # (J,) rad or m
     velocities: np.ndarray  # (J,)
     # (J, 2) lower, upper position limits of the joints whose range ends are the robot's joint limits
-    # (torso and arm: the robot's own figures), NaN for the others; None if the robot does not say.
+    # (torso and arm, from the robot model's joint ranges), NaN for the others; None if not given.
     limits: np.ndarray | None = None
 
 
