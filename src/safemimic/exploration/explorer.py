@@ -322,7 +322,8 @@ class Explorer:
             if self._budget_used >= self.config.max_actions_per_mode:
                 raise _Abort()
             self.explored += 1
-            before = self._joint_state()
+            reads = getattr(self.robot, "joint_state", None)  # a stub robot may have no encoders
+            before = reads() if self.config.sensed_failure_reflex and reads is not None else None
             out = self._do_action(Action(cands[i]), float(q[i]))
             sensed = self._sensed_failure(out, before)
             if sensed and self._succeeded(seg):  # blocked where the goal holds (a drawer pushed shut)
@@ -466,18 +467,8 @@ class Explorer:
         if risk > self.config.epsilon:
             ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
             return False
-        before = self._joint_state()
-        out = self._do_action(a, risk, count=False)
-        sensed = self._sensed_failure(out, before)
-        if sensed:  # the caller unwinds this action with the rest of the mode
-            ev["result"] = f"{what}: sensed failure: {sensed}"
-            return False
+        self._do_action(a, risk, count=False)
         return True
-
-    def _joint_state(self) -> JointState | None:
-        """The encoders' reading for the reflex, None if it is off or the robot has none (a stub)."""
-        reads = getattr(self.robot, "joint_state", None)
-        return reads() if self.config.sensed_failure_reflex and reads is not None else None
 
     def _execute_grasp(self, g: GraspCandidate, mode: int) -> bool:
         """Transit (a joint move ending clear of the object), then SQF-checked end-effector actions down
@@ -503,11 +494,7 @@ class Explorer:
                 return False
             ev["base_move"] = base_move.tolist()
         g = GraspCandidate(pose, g.score)
-        before = self._joint_state()
-        sensed = self._sensed_failure(self._do_joints(sol.q), before)
-        if sensed:
-            ev["result"] = f"transit: sensed failure: {sensed}"
-            return False
+        self._do_joints(sol.q)
         if lift > 0 and not self._checked(Action.ee(np.array([0.0, 0.0, -lift])), "descent", ev):
             return False
         n = max(1, int(np.ceil(dist / self.config.approach_step - 1e-9)))
