@@ -91,3 +91,12 @@ def test_ik_keeps_the_soft_limit_margin() -> None:
         target = mink.SE3.from_rotation_and_translation(start.rotation(), start.translation() + offset)
         q = ik.solve(target, q0).q
         assert np.all(q >= ranges[:, 0] + margin - 1e-6) and np.all(q <= ranges[:, 1] - margin + 1e-6), offset
+
+
+def test_joint_state_reports_the_arm_chain_limits(free_robot: MujocoRobot) -> None:
+    """The sensed-failure reflex reads joint limits from the robot: torso and arm have them, others NaN."""
+    js = free_robot.joint_state()
+    assert js.limits is not None and js.limits.shape == (len(js.names), 2)
+    for name, (lo, hi) in zip(js.names, js.limits, strict=True):
+        chain = name == "torso_lift_joint" or name.startswith("arm_right_")
+        assert (np.isfinite(lo) and lo < hi) if chain else (np.isnan(lo) and np.isnan(hi)), name
