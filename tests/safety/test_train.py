@@ -12,7 +12,14 @@ from torch.nn import functional as F
 from safemimic.safety.dataset import SafetyDataset
 from safemimic.safety.metrics import auroc, ensemble_metrics
 from safemimic.safety.synthetic import FORWARD
-from safemimic.safety.train import TrainConfig, class_weights, mode_losses, predict_dataset, train_ensemble
+from safemimic.safety.train import (
+    TrainConfig,
+    class_weights,
+    evaluate_losses,
+    mode_losses,
+    predict_dataset,
+    train_ensemble,
+)
 from tests.safety.helpers import tiny_config, write_synthetic
 
 HELDOUT = 0.25
@@ -88,3 +95,14 @@ def test_mode_losses_are_per_mode_weighted_cross_entropy() -> None:
 def test_train_config_validation(field: str, value: float, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         TrainConfig(**{field: value})  # type: ignore[arg-type]
+
+
+def test_keep_best_returns_the_lowest_heldout_epoch(tmp_path: Path) -> None:
+    path = write_synthetic(tmp_path / "d.h5", range(6), pairs=4)
+    data, held = SafetyDataset(path, "train", 0.3), SafetyDataset(path, "heldout", 0.3)
+    cfg = TrainConfig(epochs=4, batch_size=8, seed=3, lr=0.05, keep_best=True)  # a large lr: losses jump
+    res = train_ensemble(data, cfg, tiny_config(), held, progress=False)
+    weights = torch.as_tensor(res.class_weights, dtype=torch.float32)
+    final = evaluate_losses(res.ensemble, held, res.class_weights).sum()
+    np.testing.assert_allclose(final, res.heldout_losses.sum(axis=1).min(), rtol=1e-5)
+    assert weights.shape == (6, 2)

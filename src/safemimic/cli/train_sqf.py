@@ -53,6 +53,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--jitter", type=float, default=d.jitter_std, help="std of point jitter, m (default 0)"
     )
     parser.add_argument(
+        "--keep-best",
+        action="store_true",
+        help="keep the epoch with the lowest held-out loss, not the last one",
+    )
+    parser.add_argument(
         "--model-config",
         default=None,
         metavar="JSON",
@@ -83,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
             epochs=args.epochs,
             class_weighting=not args.no_class_weighting,
             jitter_std=args.jitter,
+            keep_best=args.keep_best,
             heldout_fraction=args.heldout_fraction,
             split_seed=args.split_seed,
             seed=args.seed,

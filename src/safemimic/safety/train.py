@@ -8,6 +8,7 @@ loss -- the same updates as K separate trainings that see the same batches (Adam
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -47,6 +48,10 @@ class TrainConfig:
     # label-preserving; rotating everything consistently is the identity in the base frame.
     jitter_std: float = 0.0
     heldout_fraction: float = 0.1  # share of episodes held out for evaluation (not in the paper)
+    # Keep the weights of the epoch with the lowest held-out loss instead of the last epoch's (not in the
+    # paper; needs a held-out split). Off by default, so the documented runs reproduce; the shipped
+    # checkpoint's held-out loss was lowest after epoch 5 of 7 (docs/safety.md).
+    keep_best: bool = False
     split_seed: int = 0
     seed: int = 0  # initialisation, batch order and jitter
 
@@ -215,6 +220,7 @@ def train_ensemble(
     train_losses = np.zeros((cfg.epochs, k))
     heldout_losses = np.zeros((cfg.epochs if heldout is not None and len(heldout) else 0, k))
     seconds = 0.0
+    best: tuple[float, dict[str, torch.Tensor]] | None = None  # (summed held-out loss, weights)
     bar = tqdm(total=cfg.epochs * steps, disable=not progress, unit="batch", desc="train-sqf", leave=False)
     try:
         for epoch in range(cfg.epochs):
@@ -240,8 +246,12 @@ def train_ensemble(
             if heldout_losses.shape[0]:
                 assert heldout is not None
                 heldout_losses[epoch] = evaluate_losses(ensemble, heldout, weights_np)
+                if cfg.keep_best and (best is None or heldout_losses[epoch].sum() < best[0]):
+                    best = (float(heldout_losses[epoch].sum()), copy.deepcopy(ensemble.state_dict()))
     finally:
         bar.close()
+    if best is not None:
+        ensemble.load_state_dict(best[1])
     ensemble.eval()
     return TrainResult(
         ensemble=ensemble,
