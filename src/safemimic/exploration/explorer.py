@@ -104,8 +104,11 @@ class _GraspContext:
     index: int
     modes: list[GraspCandidate]
     mark: int  # stack length before this grasp segment executed anything
-    tried: int = 0
     executed: list[GraspCandidate] = field(default_factory=list)  # the grasps tried so far
+
+    @property
+    def tried(self) -> int:
+        return len(self.executed)
 
 
 REPEAT_DISTANCE = 0.3  # pose distance (``pose_distance_matrix`` units) under which two grasps are one
@@ -522,7 +525,6 @@ class Explorer:
                     continue  # nothing new to try for this mode
                 self.grasp_switches += 1
             mode = ctx.tried
-            ctx.tried += 1
             ctx.executed.append(g)
             if self._execute_grasp(g, mode):
                 return True

@@ -283,11 +283,8 @@ def group_points(
 # after a candidate action. Not learned; computed once per candidate and shared by the K networks.
 # ---------------------------------------------------------------------------------------------------
 
-EMPTY_CLOUD_POINT = (
-    -10.0,
-    0.0,
-    -10.0,
-)  # m, base frame, far behind and below: "nothing seen" in the local groups
+# m, base frame, far behind the robot and below the floor: "nothing seen" in the local groups
+EMPTY_CLOUD_POINT = (-10.0, 0.0, -10.0)
 LOCAL_FEATURES = 7  # per local point: 3 coordinates in one frame, 3 in the other, 1 distance
 
 

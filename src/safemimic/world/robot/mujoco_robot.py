@@ -184,10 +184,8 @@ class MujocoRobot:
         qa = np.array([m.joint(n).qposadr[0] for n in names])
         va = np.array([m.joint(n).dofadr[0] for n in names])
         limits = np.full((len(names), 2), np.nan)
-        chain = set(self.world.arm_joints)
-        for i, n in enumerate(names):
-            if n in chain:
-                limits[i] = m.joint(n).range
+        index = {n: i for i, n in enumerate(names)}
+        limits[[index[n] for n in self.world.arm_joints]] = self.monitor.joint_ranges  # same order
         return JointState(
             names=names, positions=d.qpos[qa].copy(), velocities=d.qvel[va].copy(), limits=limits
         )
