@@ -102,7 +102,7 @@ def test_keep_best_returns_the_lowest_heldout_epoch(tmp_path: Path) -> None:
     data, held = SafetyDataset(path, "train", 0.3), SafetyDataset(path, "heldout", 0.3)
     cfg = TrainConfig(epochs=4, batch_size=8, seed=3, lr=0.05, keep_best=True)  # a large lr: losses jump
     res = train_ensemble(data, cfg, tiny_config(), held, progress=False)
-    weights = torch.as_tensor(res.class_weights, dtype=torch.float32)
+    per_epoch = res.heldout_losses.sum(axis=1)
+    assert int(np.argmin(per_epoch)) < cfg.epochs - 1  # the premise: the last epoch is not the best
     final = evaluate_losses(res.ensemble, held, res.class_weights).sum()
-    np.testing.assert_allclose(final, res.heldout_losses.sum(axis=1).min(), rtol=1e-5)
-    assert weights.shape == (6, 2)
+    np.testing.assert_allclose(final, per_epoch.min(), rtol=1e-5)
