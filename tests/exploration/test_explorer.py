@@ -6,6 +6,7 @@ import numpy as np
 
 from safemimic.exploration.explorer import _repeats
 from safemimic.exploration.grasp_modes import GraspCandidate
+from safemimic.world.observation import Observation
 
 
 def test_a_grasp_is_not_tried_twice() -> None:
@@ -15,3 +16,60 @@ def test_a_grasp_is_not_tried_twice() -> None:
     near = GraspCandidate(pose=np.array([0.51, 0.0, 0.7, 0.5, 0.5, 0.5, 0.5]), score=0.5)
     assert not _repeats(side, [])
     assert _repeats(near, [side]) and not _repeats(down, [side])
+
+
+def test_tie_order_axioms() -> None:
+    from safemimic.exploration.explorer import tie_order
+
+    rng = np.random.default_rng(0)
+    q, near = rng.uniform(0, 1, 12), rng.uniform(0, 1, 12)
+    for tie in (0.0, 0.1, 0.3):
+        order = tie_order(q, near, tie)
+        assert sorted(order.tolist()) == list(range(12))  # a permutation
+        for k, i in enumerate(order):  # each pick is within ``tie`` of the lowest risk left
+            assert q[i] <= q[order[k:]].min() + tie + 1e-12
+    np.testing.assert_array_equal(tie_order(q, near, 0.0), np.argsort(q))  # no tie: a plain risk sort
+    np.testing.assert_array_equal(tie_order(q, near, 1.0), np.argsort(near))  # all equal: nearest first
+
+
+class _SweepRobot:
+    """Joints move the hand along base x (tool x = q[0]); the cloud is a single point."""
+
+    def __init__(self, point: tuple[float, float, float]) -> None:
+        self.point = np.array([point], dtype=np.float32)
+        self.joint_command = np.zeros(8)
+
+    def tool_pose(self, q: np.ndarray) -> np.ndarray:
+        return np.array([q[0], 0.0, 1.0, 1.0, 0.0, 0.0, 0.0])  # tool frame = base frame
+
+    def observe(self, dense: bool = False) -> Observation:
+        return Observation(
+            points=self.point,
+            points_valid=1,
+            ee_pose=self.tool_pose(self.joint_command),
+            gripper_opening=0.09,
+            wrench=np.zeros(6),
+            ft_bin=0,
+            joint_positions=self.joint_command.copy(),
+            base_pose=np.zeros(3),
+            time=0.0,
+            raw_points=self.point,
+        )
+
+
+def test_transit_sweep_is_checked_against_the_cloud() -> None:
+    """A point on the hand's path blocks the transit; one it starts at (contact it leaves) or one off the
+    path does not; one where the path ends does."""
+    from safemimic.exploration.explorer import Explorer
+    from safemimic.exploration.risk import ZeroRisk
+
+    goal = np.r_[0.5, np.zeros(7)]
+
+    def blocked(point: tuple[float, float, float]) -> bool:
+        ex = Explorer(_SweepRobot(point), ZeroRisk(), None)  # type: ignore[arg-type]
+        return ex._transit_blocked(goal)
+
+    assert blocked((0.25, 0.05, 1.0))  # a finger sweeps through it half-way
+    assert blocked((0.5, 0.0, 0.85))  # the palm ends on it
+    assert not blocked((0.0, 0.0, 0.85))  # the palm starts on it and leaves it
+    assert not blocked((0.25, 0.3, 1.0))  # off the path

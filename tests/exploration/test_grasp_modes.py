@@ -148,3 +148,55 @@ def test_head_pans_to_find_a_target_out_of_view() -> None:
     assert any(e["type"] == "look" for e in ex.trace.events)
     pan = robot.data.qpos[robot.model.joint("head_1_joint").qposadr[0]]
     assert abs(pan) < 0.05
+
+
+def test_pads_never_land_on_the_object() -> None:
+    """Every object point within the fingers' reach of a grasp lies between the open pads (a window
+    around the seed that cuts the box off at one side used to put a pad on its top edge)."""
+    box = _box_surface((0.6, 0.0, 0.65), (0.025, 0.025, 0.05), 0.004)
+    cands = GraspModeSampler().candidates(_obs(box, _table(0.6)), TARGET)
+    assert cands
+    for g in cands:
+        rel = (box - g.pose[:3]) @ g.rotation
+        slab = (np.abs(rel[:, 0]) < 0.02) & (np.abs(rel[:, 2]) < 0.025) & (np.abs(rel[:, 1]) < 0.06)
+        assert np.abs(rel[slab, 1]).max() < 0.045  # the pads' inner faces open to +-0.045 m
+
+
+def test_a_palm_under_a_seen_surface_hits_it_once_thickened() -> None:
+    """A table top seen from above, 2 cm above the palm: the seen points miss the palm, the 4 cm of
+    solid assumed behind them (along the view rays, downwards) do not."""
+    from safemimic.exploration.grasp_modes import GraspSamplerConfig, hand_hits, thicken
+
+    c = GraspSamplerConfig()
+    pose = np.r_[0.5, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0]  # tool z along base z: the palm is 12.5-19 cm below
+    palm_top = 0.8 - 0.125
+    xs, ys = np.meshgrid(np.arange(0.47, 0.53, 0.01), np.arange(-0.03, 0.031, 0.01))  # clear of the fingers
+    top = np.stack([xs.ravel(), ys.ravel(), np.full(xs.size, palm_top + 0.02)], axis=-1)
+    assert not hand_hits(top, pose, c, 0.0)
+    assert hand_hits(thicken(top, np.array([0.5, 0.0, 1.5]), 0.04, 0.01), pose, c, 0.0)
+
+
+def test_thicken_adds_points_behind_along_the_view_ray() -> None:
+    from safemimic.exploration.grasp_modes import thicken, voxel_thin
+
+    pts = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]])
+    out = thicken(pts, np.zeros(3), 0.04, 0.01)
+    assert out.shape == (10, 3)
+    np.testing.assert_allclose(out[-2:], [[1.04, 0.0, 0.0], [0.0, 2.04, 0.0]])
+    dense = np.array([[0.001, 0.001, 0.001], [0.002, 0.003, 0.004], [0.5, 0.5, 0.5]])
+    assert voxel_thin(dense, 0.01).shape == (2, 3)
+
+
+def test_hand_hits_fingers_palm_and_wrist_not_the_space_between_the_pads() -> None:
+    from safemimic.exploration.grasp_modes import GraspSamplerConfig, hand_hits
+
+    c = GraspSamplerConfig()
+    pose = np.r_[0.5, 0.1, 0.8, 1.0, 0.0, 0.0, 0.0]  # tool frame = base frame, shifted
+    at = lambda x, y, z: np.array([[0.5 + x, 0.1 + y, 0.8 + z]])  # noqa: E731
+    assert not hand_hits(at(0.0, 0.0, 0.0), pose, c, 0.0)  # between the pads: where the object goes
+    assert hand_hits(at(0.0, 0.05, 0.0), pose, c, 0.0)  # a finger pad
+    assert hand_hits(at(0.0, 0.0, -0.15), pose, c, 0.0)  # the palm
+    assert hand_hits(at(0.0, 0.0, -0.22), pose, c, 0.0)  # the wrist
+    assert not hand_hits(at(0.0, 0.0, 0.1), pose, c, 0.0)  # ahead of the fingertips
+    assert not hand_hits(at(0.07, 0.0, -0.15), pose, c, 0.0)
+    assert hand_hits(at(0.045, 0.0, -0.15), pose, c, 0.015)  # within the clearance of the palm

@@ -83,6 +83,9 @@ class ToyRobot:
         q[0] = round(float(pose[0]) * 10)  # the toy grasp's mode is encoded in its x
         return ToyIK(q)
 
+    def tool_pose(self, q: np.ndarray) -> np.ndarray:
+        return np.array([*self.pos, 1.0, 0.0, 0.0, 0.0])  # the toy's joints do not move its hand
+
     def move_joints(self, q: np.ndarray, speed: float = 0.8) -> ActionOutcome:
         self.joints = np.asarray(q, dtype=np.float64).copy()
         return ActionOutcome(Action(), 1.0, 0.0, 0.0, self.held_mode >= 0)

@@ -27,6 +27,14 @@ class ExplorationConfig:
     transit_distance: float = 0.22
     transit_lift: float = 0.12  # m above that point (then a checked straight descent): the sweep stays high
     approach_step: float = 0.05
+    # The transit's joint-space sweep is checked against the dense cloud (forward kinematics of the open
+    # hand every ``transit_check_step`` rad along the straight joint path); if it meets a point, the hand
+    # first rises ``transit_clear_lift`` m by an SQF-checked action and the sweep is checked again, else
+    # the mode is given up (not in the paper; unchecked, the sweep from a carry pose beside the object
+    # pushed the fingers through it: boxing, wrist F/T at 2.3x its limit).
+    transit_check: bool = True
+    transit_check_step: float = 0.05
+    transit_clear_lift: float = 0.12
     transit_posture_weight: float = 0.2  # IK preference for postures near the current one (short sweeps)
     # Fewer target points than this in the default view: the head pans over ``look_pans`` (rad) and the
     # views are merged for grasp detection (the human stood elsewhere, so the target may be off-camera).

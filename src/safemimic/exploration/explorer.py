@@ -29,7 +29,10 @@ from safemimic.exploration.grasp_modes import (
     GraspCandidate,
     GraspModeSampler,
     GraspSamplerConfig,
+    hand_hits,
     pose_distance_matrix,
+    thicken,
+    voxel_thin,
 )
 from safemimic.exploration.risk import RiskModel, ZeroRisk
 from safemimic.exploration.success import SuccessDetector
@@ -160,6 +163,20 @@ def sample_around(actions: tuple[Action, ...], m: int, sigma: float, rng: np.ran
         for t in range(base.shape[0]):
             out[j, t] = clip_to_limits(out[j, t])
     return out
+
+
+def tie_order(q: np.ndarray, near: np.ndarray, tie: float) -> np.ndarray:
+    """Indices of candidates, lowest risk ``q`` (C,) first, where every candidate within ``tie`` of the
+    lowest risk left counts as equal and the one ``near`` (C,) the human's action goes first."""
+    left = list(np.argsort(q, kind="stable"))
+    out = []
+    while left:
+        lo = q[left[0]]
+        equal = [i for i in left if q[i] <= lo + tie]
+        pick = min(equal, key=lambda i: (near[i], q[i]))
+        out.append(pick)
+        left.remove(pick)
+    return np.asarray(out, dtype=np.int64)
 
 
 class Explorer:
@@ -298,10 +315,8 @@ class Explorer:
         q = risks.max(axis=1) if risks.size else np.zeros(len(cands))
         # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
         # nearer the human's action (sample 0) goes first, so a safe path stays close to the demonstration.
-        human = samples[0, t]
-        near = np.linalg.norm(cands - human, axis=1)
-        tie = max(self.config.risk_tie, 1e-9)
-        order = np.lexsort((near, np.floor(q / tie)))
+        near = np.linalg.norm(cands - samples[0, t], axis=1)
+        order = tie_order(q, near, self.config.risk_tie)
         eps = self.config.epsilon
         ev_c = self.trace.add(
             "candidates",
@@ -329,8 +344,9 @@ class Explorer:
             before = reads() if self.config.sensed_failure_reflex and reads is not None else None
             out = self._do_action(Action(cands[i]), float(q[i]))
             sensed = self._sensed_failure(out, before)
-            if sensed and self._succeeded(seg):  # blocked where the goal holds (a drawer pushed shut)
-                return True
+            if sensed and seg.kind == MANIPULATION and self._succeeded(seg):
+                return True  # blocked where the goal holds (a drawer pushed shut); a base that bumps into
+                # something near its goal still backs off: where the human stood is farther on
             if sensed:
                 self.trace.add(
                     "backtrack", segment=self._segment, to="step", reason=f"sensed failure: {sensed}"
@@ -341,6 +357,11 @@ class Explorer:
             if early and self._succeeded(seg):
                 return True
             if self._safe_explore(samples, t + 1, seg):
+                return True
+            if t + 1 < samples.shape[1] and self._succeeded(seg):
+                # Nothing safe is left of the trajectory but its goal already holds (the package let go
+                # in the box, only the retreat filtered): keep it rather than undo it (not in the
+                # pseudocode, which would undo a success here)
                 return True
             self.trace.add("backtrack", segment=self._segment, to="step", reason="no safe continuation")
             self._undo_last()
@@ -464,6 +485,31 @@ class Explorer:
                 return sol, np.array([dx, dy, 0.0]), pose, transit
         return None, None, g.pose, (0.0, 0.0)
 
+    def _transit_blocked(self, q_goal: np.ndarray) -> bool:
+        """Whether the open hand, moved along the straight joint path from the current command to
+        ``q_goal`` (8,), meets a point of a fresh dense cloud (thickened behind seen surfaces). A stretch
+        in contact at the start is skipped (the sweep may be what frees the hand); the end pose is not."""
+        fk = getattr(self.robot, "tool_pose", None)
+        if not self.config.transit_check or fk is None:
+            return False
+        obs = self.robot.observe(dense=True)
+        pts = obs.raw_points if obs.raw_points is not None else obs.points[: max(obs.points_valid, 0)]
+        if pts is None or len(pts) == 0:
+            return False
+        sc = getattr(self.grasp_sampler, "config", None) or GraspSamplerConfig()  # its hand geometry
+        pts = voxel_thin(np.asarray(pts, dtype=np.float64), sc.scene_voxel)
+        if obs.viewpoint is not None and sc.surface_thickness > 0:
+            pts = thicken(pts, obs.viewpoint, sc.surface_thickness, sc.thickness_step)
+        q0 = np.asarray(self.robot.joint_command, dtype=np.float64)
+        n = max(2, int(np.ceil(float(np.max(np.abs(q_goal - q0))) / self.config.transit_check_step)) + 1)
+        clear_yet = False
+        for s in np.linspace(0.0, 1.0, n):
+            hit = hand_hits(pts, fk(q0 + s * (q_goal - q0)), sc, sc.hand_clearance)
+            if hit and (clear_yet or s == 1.0):
+                return True
+            clear_yet = clear_yet or not hit
+        return False
+
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
         risk = float(np.max(self.risk.risks(self.robot.observe(), a.vector[None])))
@@ -497,6 +543,13 @@ class Explorer:
                 return False
             ev["base_move"] = base_move.tolist()
         g = GraspCandidate(pose, g.score)
+        if self._transit_blocked(sol.q):
+            rise = Action.ee(np.array([0.0, 0.0, self.config.transit_clear_lift]))
+            if not self._checked(rise, "rise before the transit", ev):
+                return False
+            if self._transit_blocked(sol.q):
+                ev["result"] = "transit sweep meets the point cloud"
+                return False
         self._do_joints(sol.q)
         if lift > 0 and not self._checked(Action.ee(np.array([0.0, 0.0, -lift])), "descent", ev):
             return False

@@ -67,6 +67,14 @@ class GraspSamplerConfig:
     antipodal_angle: float = 0.52  # rad (30 deg): a pad's contact normal within this of the closing axis
     min_antipodal: float = 0.5  # fraction of the points at a pad that must face it (one pad at least)
     scene_margin: float = 0.45  # m around the object's box: farther scene points cannot meet a sweep
+    # A depth camera sees surfaces, not solids: a table's top is seen but its edge and thickness are not,
+    # and a palm passing just below a seen edge hits it. Each seen non-target point stands for this much
+    # solid behind it along its view ray (not in GPD, whose clouds come from several views).
+    surface_thickness: float = 0.04  # m; 0 turns it off (also off when the observation has no viewpoint)
+    thickness_step: float = 0.01  # m between the points added behind a seen one
+    scene_voxel: float = 0.01  # m: other points are thinned to one per voxel before thickening (speed)
+    hand_clearance: float = 0.015  # m added around the palm and fingers when checking the scene (the
+    # dense grid's rays are ~1 cm apart at 1.3 m, so a seen edge can be 1 cm short of the real one)
     min_approach_z: float = -1.0  # approach z component >= this (-1: straight down allowed)
     max_approach_z: float = 0.35  # no approaches from below
     seed: int = 0
@@ -100,6 +108,10 @@ class GraspModeSampler:
         lo, hi = obj.min(axis=0) - c.scene_margin, obj.max(axis=0) + c.scene_margin
         others = pts[seg != target_body]
         scene = others[np.all((others > lo) & (others < hi), axis=1)]  # only what a sweep can touch
+        if obs.viewpoint is not None and c.surface_thickness > 0 and scene.shape[0] > 0:
+            scene = thicken(
+                voxel_thin(scene, c.scene_voxel), obs.viewpoint, c.surface_thickness, c.thickness_step
+            )
         seeds = obj[rng.choice(obj.shape[0], min(c.num_seeds, obj.shape[0]), replace=False)]  # (S, 3)
         centroid = obj.mean(axis=0)
         normals = surface_normals(obj)  # (N, 3), sign-free
@@ -185,6 +197,19 @@ class GraspModeSampler:
             return None
         cx = float(rel[local, 0].mean())
         cy = float((ly.max() + ly.min()) / 2)
+        # Re-centre: the window around the seed can cut the object off at one side; all object points
+        # within the fingers' reach of the centre must fit between the pads (else a pad lands on them).
+        reach = open_half + c.finger_clearance + c.hand_clearance
+        local = (
+            (np.abs(rel[:, 0] - cx) < c.pad_half_width)
+            & (np.abs(rel[:, 1] - cy) < reach)
+            & (np.abs(rel[:, 2] - cz) <= c.pad_half_length)
+        )
+        ly = rel[local, 1]
+        width = float(ly.max() - ly.min())
+        if width > c.max_width:
+            return None
+        cy = float((ly.max() + ly.min()) / 2)
         # Antipodal (GPD's test): where a pad touches, the surface faces along the closing axis. One
         # camera rarely sees both contact faces (a box's back face is hidden), so one facing side is
         # required; an edge pinched diagonally has faces at 45 degrees on both sides and slips out.
@@ -201,15 +226,16 @@ class GraspModeSampler:
             if q.shape[0] == 0:
                 continue
             sx, sy, sz = q[:, 0], q[:, 1], q[:, 2]
+            m = c.hand_clearance if is_scene else 0.0
             fingers = (
-                (np.abs(sx) < c.pad_half_width)
-                & (np.abs(sy) > open_half - 0.005)
-                & (np.abs(sy) < open_half + c.finger_clearance)
+                (np.abs(sx) < c.pad_half_width + m)
+                & (np.abs(sy) > open_half - 0.005 - m)
+                & (np.abs(sy) < open_half + c.finger_clearance + m)
                 & (sz > -c.pregrasp_distance - c.finger_length)
-                & (sz < c.pad_half_length + 0.01)
+                & (sz < c.pad_half_length + 0.01)  # no clearance at the tips: a handle's gap is 3 cm
             )
-            palm = (np.abs(sx) < c.palm_half[0]) & (np.abs(sy) < c.palm_half[1])
-            palm &= (sz > -c.pregrasp_distance - 0.19) & (sz < -0.125)
+            palm = (np.abs(sx) < c.palm_half[0] + m) & (np.abs(sy) < c.palm_half[1] + m)
+            palm &= (sz > -c.pregrasp_distance - 0.19) & (sz < -0.125 + m)
             hit = fingers | palm
             if is_scene:  # other things between the fingers along the sweep; the object itself may be there
                 between = (np.abs(sx) < c.pad_half_width) & (np.abs(sy) <= open_half)
@@ -227,7 +253,7 @@ class GraspModeSampler:
         target_geom: int = -1,
     ) -> list[GraspCandidate]:
         """Up to ``k`` grasp modes (K-medoids medoids), the closest to ``human_approach`` (3,) first."""
-        cands = self.candidates(obs, target_body, target_geom)
+        cands = one_per_frame(self.candidates(obs, target_body, target_geom))
         h: np.ndarray | None = None
         if human_approach is not None and np.linalg.norm(human_approach) > 1e-9:
             h = np.asarray(human_approach, dtype=np.float64) / np.linalg.norm(human_approach)
@@ -267,6 +293,53 @@ def surface_normals(points: np.ndarray, k: int = 12) -> np.ndarray:
     cov = np.einsum("nki,nkj->nij", nb, nb)  # (N, 3, 3)
     _, vec = np.linalg.eigh(cov)  # ascending eigenvalues
     return vec[:, :, 0]
+
+
+def hand_hits(points: np.ndarray, pose: np.ndarray, c: GraspSamplerConfig, margin: float) -> bool:
+    """Whether any of ``points`` (P, 3, base frame) lies in the open hand at tool ``pose`` (7,): the two
+    fingers, the palm and the wrist (the sampler's hand geometry, grown by ``margin`` m)."""
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, np.asarray(pose[3:], dtype=np.float64))
+    q = (points - pose[:3]) @ rot.reshape(3, 3)  # (P, 3) in the tool frame
+    ax, ay, z = np.abs(q[:, 0]), np.abs(q[:, 1]), q[:, 2]
+    open_half = c.max_width / 2 + 0.005
+    fingers = (ax < c.pad_half_width + margin) & (ay > open_half - 0.005 - margin)
+    fingers &= (ay < open_half + c.finger_clearance + margin) & (z > -c.finger_length + c.pad_half_length)
+    fingers &= z < c.pad_half_length + 0.01  # no margin at the tips (see _local_candidate)
+    palm = (ax < c.palm_half[0] + margin) & (ay < c.palm_half[1] + margin) & (z > -0.19 - margin)
+    palm &= z < -0.125 + margin
+    wrist = (ax < 0.04 + margin) & (ay < 0.04 + margin) & (z > -0.25) & (z <= -0.19 - margin)
+    return bool(np.any(fingers | palm | wrist))
+
+
+def one_per_frame(cands: list[GraspCandidate]) -> list[GraspCandidate]:
+    """The best-scoring candidate of each hand orientation (approach and closing axis), in first-seen
+    order: a small object passes the tests at many seed points of one orientation, and without this the
+    clustering would weigh orientations by how many seeds pass, not by how the hand comes in (a top-down
+    grasp of a small box was swallowed by the side grasps' clusters)."""
+    best: dict[tuple[float, ...], GraspCandidate] = {}
+    for g in cands:
+        key = tuple(np.round(np.concatenate([g.approach, g.closing]), 3).tolist())
+        if key not in best or g.score > best[key].score:
+            best[key] = g
+    return list(best.values())
+
+
+def voxel_thin(points: np.ndarray, voxel: float) -> np.ndarray:
+    """(M, 3) one point (the first) per ``voxel``-sized cube of ``points`` (N, 3)."""
+    keys = np.floor(points / voxel).astype(np.int64)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    return points[np.sort(first)]
+
+
+def thicken(points: np.ndarray, viewpoint: np.ndarray, thickness: float, step: float) -> np.ndarray:
+    """(N * (1 + k), 3): ``points`` (N, 3) seen from ``viewpoint`` (3,) plus copies every ``step`` m up to
+    ``thickness`` m behind each along its view ray (k = thickness // step), all in one frame."""
+    ray = points - viewpoint
+    ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-9)
+    k = int(thickness / step + 1e-9)
+    offsets = step * np.arange(k + 1)  # (k + 1,)
+    return (points[None] + offsets[:, None, None] * ray[None]).reshape(-1, 3)
 
 
 def pose_distance_matrix(cands: list[GraspCandidate]) -> np.ndarray:

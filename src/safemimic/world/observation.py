@@ -34,6 +34,8 @@ class Observation:
             an object's points for grasp detection (networks never see it). None on a robot without one.
         raw_points, raw_segmentation: the full-resolution cropped cloud and its labels, for grasp
             detection on small objects (FPS keeps few points on them). None if not available.
+        viewpoint: (3,) camera position in the base frame, m: which side of a seen surface is hidden
+            (grasp detection treats a few cm behind a seen surface as solid). None if not available.
     """
 
     points: np.ndarray
@@ -49,6 +51,7 @@ class Observation:
     raw_points: np.ndarray | None = None  # (P, 3) all cropped depth hits before downsampling (grasping)
     raw_segmentation: np.ndarray | None = None  # (P,) body id per raw point
     raw_geoms: np.ndarray | None = None  # (P,) geom id per raw point (parts such as handles)
+    viewpoint: np.ndarray | None = None  # (3,) camera position in the base frame, m (grasp detection)
 
     def ft_one_hot(self) -> np.ndarray:
         """(6,) float32 one-hot of ``ft_bin``."""

@@ -85,6 +85,10 @@ class Robot(Protocol):
         """Plan joint targets (torso + arm) putting the tool at ``pose`` (7,) in the base frame."""
         ...
 
+    def tool_pose(self, q: np.ndarray) -> np.ndarray:
+        """(7,) tool pose (position, quaternion wxyz) in the base frame for joints ``q`` (8,) (FK)."""
+        ...
+
     def move_joints(self, q: np.ndarray, speed: float = 0.8) -> ActionOutcome:
         """Joint-space motion of torso + arm to ``q`` (8,); undone by moving back to the prior command."""
         ...

@@ -162,6 +162,7 @@ class MujocoRobot:
             raw_points=cloud.raw_points,
             raw_segmentation=cloud.raw_bodies,
             raw_geoms=cloud.raw_geoms,
+            viewpoint=cloud.viewpoint,
         )
 
     def ee_pose(self) -> np.ndarray:
@@ -264,6 +265,15 @@ class MujocoRobot:
             if best is None or score > best[0]:
                 best = (score, res)
         return None if best is None else best[1]
+
+    def tool_pose(self, q: np.ndarray) -> np.ndarray:
+        """(7,) tool pose (position, quaternion wxyz) in the base frame for torso + arm joints ``q`` (8,):
+        forward kinematics, nothing moves."""
+        q = np.asarray(q, dtype=np.float64)
+        if q.shape != (8,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be 8 finite joint positions (torso + 7 arm joints), got {q!r}")
+        t = self.ik.forward(q)
+        return np.concatenate([t.translation(), t.rotation().wxyz])
 
     def move_joints(self, q: np.ndarray, speed: float = 0.8) -> ActionOutcome:
         """Joint-space motion of torso + arm to ``q`` (8,) at up to ``speed`` rad/s (min 0.5 s).

@@ -45,6 +45,7 @@ class PointCloud:
     raw_points: np.ndarray | None = None  # (P, 3) every cropped ray hit before downsampling
     raw_bodies: np.ndarray | None = None  # (P,)
     raw_geoms: np.ndarray | None = None  # (P,) geom id per raw point (a part segmenter's output)
+    viewpoint: np.ndarray | None = None  # (3,) camera position in the base frame when captured, m
 
 
 @dataclass
@@ -142,7 +143,11 @@ class DepthCamera:
         inside = np.all((base >= lo) & (base <= hi), axis=1)
         cloud = downsample(base[inside], c.num_points, rng, body[inside])
         return dataclasses.replace(
-            cloud, raw_points=base[inside].astype(np.float32), raw_bodies=body[inside], raw_geoms=geom[inside]
+            cloud,
+            raw_points=base[inside].astype(np.float32),
+            raw_bodies=body[inside],
+            raw_geoms=geom[inside],
+            viewpoint=world_to_base(pos[None], np.asarray(base_pose))[0],
         )
 
 
