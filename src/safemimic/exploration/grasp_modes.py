@@ -343,7 +343,8 @@ def thicken(points: np.ndarray, viewpoint: np.ndarray, thickness: float, step: f
 
 
 def pose_distance_matrix(cands: list[GraspCandidate]) -> np.ndarray:
-    """(C, C) distance: position / 15 cm + approach angle / 45 deg + closing-axis misalignment.
+    """(C, C) distance: position / 15 cm + approach angle / 45 deg + closing-axis misalignment + the
+    approach's difference in elevation (z component) / 0.5.
 
     Modes are meant to differ in how the hand comes in (top-down, from the side, ...), so the approach
     dominates; positions along one small object or handle count less."""
@@ -353,4 +354,5 @@ def pose_distance_matrix(cands: list[GraspCandidate]) -> np.ndarray:
     dp = np.linalg.norm(p[:, None] - p[None], axis=-1) / 0.15
     da = np.arccos(np.clip(a @ a.T, -1.0, 1.0)) / (np.pi / 4)
     dy = 1.0 - np.abs(y @ y.T)
-    return dp + da + dy
+    dz = np.abs(a[:, 2][:, None] - a[:, 2][None]) / 0.5  # from above vs from the side counts double
+    return dp + da + dy + dz
