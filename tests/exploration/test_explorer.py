@@ -73,3 +73,24 @@ def test_transit_sweep_is_checked_against_the_cloud() -> None:
     assert blocked((0.5, 0.0, 0.85))  # the palm ends on it
     assert not blocked((0.0, 0.0, 0.85))  # the palm starts on it and leaves it
     assert not blocked((0.25, 0.3, 1.0))  # off the path
+
+
+def test_cartesian_transit_goes_in_checked_steps_and_stops_at_a_wall() -> None:
+    """The straight-line transit reaches its goal in SQF-checked end-effector steps of at most
+    ``cartesian_step``; a step the safety model flags stops it (nothing is executed past it)."""
+    from safemimic.exploration.explorer import Explorer
+    from tests.exploration.toy import ToyRisk, ToyRobot
+
+    goal = np.array([0.3, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    robot = ToyRobot()
+    ex = Explorer(robot, ToyRisk(robot), None)  # type: ignore[arg-type]
+    ev: dict[str, object] = {}
+    assert ex._cartesian_transit(goal, ev) and ev["transit"] == "cartesian"
+    np.testing.assert_allclose(robot.pos, goal[:3], atol=1e-9)
+    assert len(ex.stack) == 4  # ceil(0.3 / 0.08) steps, each undoable
+
+    walled = ToyRobot(walls=[(np.array([0.15, -1.0, -1.0]), np.array([0.2, 1.0, 1.0]))])
+    ex = Explorer(walled, ToyRisk(walled), None)  # type: ignore[arg-type]
+    ev = {}
+    assert not ex._cartesian_transit(goal, ev)
+    assert "predicted unsafe" in str(ev["result"]) and walled.collisions == 0

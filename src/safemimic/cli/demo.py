@@ -23,8 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed",
         type=int,
-        default=100,
-        help="benchmark seed 100 (with the prior-corrected SQF it succeeds; seed 101 stops at the grasp)",
+        default=103,
+        help="trial seed; 103 is one on which boxing succeeds with the prior-corrected SQF (of seeds "
+        "100-105, only 103 does: see the README's figures)",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
     # prior here: the class weighting's shift undone, Q_safe read as a failure probability (the

@@ -25,7 +25,9 @@ class ExplorationConfig:
     # SQF like any other action (not in the paper, whose grasp execution is not detailed; one 12 cm push
     # into the object's neighbourhood is far from the short actions the SQF was trained on).
     transit_distance: float = 0.22
-    transit_lift: float = 0.12  # m above that point (then a checked straight descent): the sweep stays high
+    transit_lift: float = 0.12  # m above that point (then a checked straight descent), the second choice:
+    # the first is the point itself, unless its joint sweep meets the cloud (a lift first put the hand
+    # above an oven's or a fridge's front edge, where the descent was predicted unsafe)
     approach_step: float = 0.05
     # The transit's joint-space sweep is checked against the dense cloud (forward kinematics of the open
     # hand every ``transit_check_step`` rad along the straight joint path); if it meets a point, the hand
@@ -35,12 +37,17 @@ class ExplorationConfig:
     transit_check: bool = True
     transit_check_step: float = 0.05
     transit_clear_lift: float = 0.12
+    # If the joint sweep still meets the cloud after the rise, the transit goes as a straight line in the
+    # tool's pose space instead: end-effector actions of at most these (each SQF-checked)
+    cartesian_step: float = 0.08  # m
+    cartesian_turn: float = 0.3  # rad
     transit_posture_weight: float = 0.2  # IK preference for postures near the current one (short sweeps)
     # Fewer target points than this in the default view: the head pans over ``look_pans`` (rad) and the
     # views are merged for grasp detection (the human stood elsewhere, so the target may be off-camera).
     min_target_points: int = 40
     look_pans: tuple[float, ...] = (-0.6, 0.6)
     grasp_joint_margin: float = 0.05  # rad/m a planned pre-grasp posture keeps from joint range ends
+    # (0.15 let a fridge handle grasp hold in one run, but the benchmark lost boxing's grasps: 9 actions)
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
     # Sensed-failure reflex (not in the paper, whose Algorithm 1 backtracks only when no candidate is
     # safe): an explored action after which the robot's own sensors report trouble -- the wrist F/T in

@@ -336,7 +336,7 @@ class Explorer:
             self.recorder.on_candidates(ev_c, obs)
         for i in order:
             if q[i] > eps:
-                break
+                continue  # filtered (the tie order is not a strict risk sort: a safe one may follow)
             if self._budget_used >= self.config.max_actions_per_mode:
                 raise _Abort()
             self.explored += 1
@@ -345,23 +345,25 @@ class Explorer:
             out = self._do_action(Action(cands[i]), float(q[i]))
             sensed = self._sensed_failure(out, before)
             if sensed and seg.kind == MANIPULATION and self._succeeded(seg):
-                return True  # blocked where the goal holds (a drawer pushed shut); a base that bumps into
-                # something near its goal still backs off: where the human stood is farther on
+                return True  # blocked where the goal holds (a drawer pushed shut)
             if sensed:
                 self.trace.add(
                     "backtrack", segment=self._segment, to="step", reason=f"sensed failure: {sensed}"
                 )
                 self._undo_last()
+                if seg.kind != MANIPULATION and self._succeeded(seg):
+                    return True  # a base that bumped near its goal backs off first, then stops there
                 continue
             early = self.config.check_success_every_action and seg.kind == MANIPULATION
             if early and self._succeeded(seg):
                 return True
             if self._safe_explore(samples, t + 1, seg):
                 return True
-            if t + 1 < samples.shape[1] and self._succeeded(seg):
+            if seg.kind == MANIPULATION and t + 1 < samples.shape[1] and self._succeeded(seg):
                 # Nothing safe is left of the trajectory but its goal already holds (the package let go
                 # in the box, only the retreat filtered): keep it rather than undo it (not in the
-                # pseudocode, which would undo a success here)
+                # pseudocode, which would undo a success here). Not for navigation: "near the box"
+                # holds 20 cm short of where the human stood, and the place from there misses the box.
                 return True
             self.trace.add("backtrack", segment=self._segment, to="step", reason="no safe continuation")
             self._undo_last()
@@ -428,7 +430,7 @@ class Explorer:
     def _transits(self) -> list[tuple[float, float]]:
         """(distance back along the approach, lift above it) of the transit pose, preferred first."""
         c = self.config
-        return [(c.transit_distance, c.transit_lift), (c.transit_distance, 0.0), (c.pregrasp_distance, 0.0)]
+        return [(c.transit_distance, 0.0), (c.transit_distance, c.transit_lift), (c.pregrasp_distance, 0.0)]
 
     def _reach_grasp(
         self, g: GraspCandidate
@@ -442,8 +444,11 @@ class Explorer:
         c = self.config
 
         def solve(
-            cand: GraspCandidate, seeds: int, transits: list[tuple[float, float]]
+            cand: GraspCandidate, seeds: int, transits: list[tuple[float, float]], check: bool = False
         ) -> tuple[Any, tuple[float, float]]:
+            # ``check``: a transit whose joint sweep meets the cloud gives way to the next one (the last
+            # one reachable is kept: the execution rises or goes in a straight line)
+            fallback: tuple[Any, tuple[float, float]] = (None, (0.0, 0.0))
             for d, lift in transits:
                 target = cand.pregrasp(d)
                 target[2] += lift
@@ -453,18 +458,22 @@ class Explorer:
                     min_margin=c.grasp_joint_margin,
                     posture_weight=c.transit_posture_weight,
                 )
-                if sol is not None:
+                if sol is None:
+                    continue
+                if not check or not self._transit_blocked(np.asarray(sol.q)):
                     return sol, (d, lift)
-            return None, (0.0, 0.0)
+                if fallback[0] is None:
+                    fallback = (sol, (d, lift))
+            return fallback
 
         def best(
-            pose: np.ndarray, seeds: int, transits: list[tuple[float, float]]
+            pose: np.ndarray, seeds: int, transits: list[tuple[float, float]], check: bool = False
         ) -> tuple[Any, np.ndarray, tuple[float, float]]:
             # A parallel-jaw grasp is the same grasp turned half a turn about its approach: take the twin
             # whose posture is nearer the current one (no needless wrist roll sweeping the fingers around).
             found = []
             for p in (pose, flipped(pose)):
-                sol, transit = solve(GraspCandidate(p, g.score), seeds, transits)
+                sol, transit = solve(GraspCandidate(p, g.score), seeds, transits, check)
                 if sol is not None:
                     found.append((float(np.linalg.norm(sol.q - q_now)), sol, p, transit))
             if not found:
@@ -473,7 +482,7 @@ class Explorer:
             return sol, p, transit
 
         q_now = self.robot.joint_command
-        sol, pose, transit = best(g.pose, 12, self._transits())
+        sol, pose, transit = best(g.pose, 12, self._transits(), check=True)
         if sol is not None:
             return sol, None, pose, transit
         for off in c.grasp_base_offsets:
@@ -485,13 +494,47 @@ class Explorer:
                 return sol, np.array([dx, dy, 0.0]), pose, transit
         return None, None, g.pose, (0.0, 0.0)
 
-    def _transit_blocked(self, q_goal: np.ndarray) -> bool:
-        """Whether the open hand, moved along the straight joint path from the current command to
-        ``q_goal`` (8,), meets a point of a fresh dense cloud (thickened behind seen surfaces). A stretch
-        in contact at the start is skipped (the sweep may be what frees the hand); the end pose is not."""
-        fk = getattr(self.robot, "tool_pose", None)
-        if not self.config.transit_check or fk is None:
+    def _cartesian_transit(self, goal: np.ndarray, ev: dict[str, Any]) -> bool:
+        """Move the tool to ``goal`` (7,) along the straight line in position and the geodesic in
+        orientation, as end-effector actions of at most ``cartesian_step`` m / ``cartesian_turn`` rad,
+        each checked by the SQF, after checking the poses against the cloud like a joint sweep. False (the
+        reason in ``ev``) if the path meets the cloud, a step is predicted unsafe, or the tool ends more
+        than 2 cm from ``goal`` (the differential IK could not follow)."""
+        from scipy.spatial.transform import Rotation  # noqa: PLC0415
+
+        c = self.config
+        now = np.asarray(self.robot.observe().ee_pose, dtype=np.float64)
+        r_now = Rotation.from_quat(now[[4, 5, 6, 3]])
+        turn = (Rotation.from_quat(goal[[4, 5, 6, 3]]) * r_now.inv()).as_rotvec()  # base frame
+        shift = goal[:3] - now[:3]
+        n = max(
+            1,
+            int(
+                np.ceil(
+                    max(np.linalg.norm(shift) / c.cartesian_step, np.linalg.norm(turn) / c.cartesian_turn)
+                )
+            ),
+        )
+        poses = []
+        for k in range(n + 1):
+            r = Rotation.from_rotvec(turn * k / n) * r_now
+            q = r.as_quat()
+            poses.append(np.r_[now[:3] + shift * k / n, q[3], q[:3]])
+        if self._poses_blocked(poses):
+            ev["result"] = "transit sweep meets the point cloud"
             return False
+        for k in range(n):
+            if not self._checked(Action.ee(shift / n, turn / n), f"transit step {k + 1}/{n}", ev):
+                return False
+        if float(np.linalg.norm(self.robot.observe().ee_pose[:3] - goal[:3])) > 0.02:
+            ev["result"] = "transit pose not reached"
+            return False
+        ev["transit"] = "cartesian"
+        return True
+
+    def _poses_blocked(self, poses: list[np.ndarray]) -> bool:
+        """Whether the open hand at ``poses`` (each (7,), in order along a path) meets a fresh dense cloud
+        (thickened behind seen surfaces); a stretch in contact at the start is skipped, the end is not."""
         obs = self.robot.observe(dense=True)
         pts = obs.raw_points if obs.raw_points is not None else obs.points[: max(obs.points_valid, 0)]
         if pts is None or len(pts) == 0:
@@ -500,15 +543,24 @@ class Explorer:
         pts = voxel_thin(np.asarray(pts, dtype=np.float64), sc.scene_voxel)
         if obs.viewpoint is not None and sc.surface_thickness > 0:
             pts = thicken(pts, obs.viewpoint, sc.surface_thickness, sc.thickness_step)
-        q0 = np.asarray(self.robot.joint_command, dtype=np.float64)
-        n = max(2, int(np.ceil(float(np.max(np.abs(q_goal - q0))) / self.config.transit_check_step)) + 1)
         clear_yet = False
-        for s in np.linspace(0.0, 1.0, n):
-            hit = hand_hits(pts, fk(q0 + s * (q_goal - q0)), sc, sc.hand_clearance)
-            if hit and (clear_yet or s == 1.0):
+        for k, pose in enumerate(poses):
+            hit = hand_hits(pts, pose, sc, sc.hand_clearance)
+            if hit and (clear_yet or k == len(poses) - 1):
                 return True
             clear_yet = clear_yet or not hit
         return False
+
+    def _transit_blocked(self, q_goal: np.ndarray, start: np.ndarray | None = None) -> bool:
+        """Whether the open hand, moved along the straight joint path from ``start`` (8,; default the
+        current command) to ``q_goal`` (8,), meets a point of a fresh dense cloud (see
+        :meth:`_poses_blocked`): its tool pose by forward kinematics every ``transit_check_step`` rad."""
+        fk = getattr(self.robot, "tool_pose", None)
+        if not self.config.transit_check or fk is None:
+            return False
+        q0 = np.asarray(self.robot.joint_command if start is None else start, dtype=np.float64)
+        n = max(2, int(np.ceil(float(np.max(np.abs(q_goal - q0))) / self.config.transit_check_step)) + 1)
+        return self._poses_blocked([np.asarray(fk(q0 + s * (q_goal - q0))) for s in np.linspace(0.0, 1.0, n)])
 
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
@@ -548,9 +600,14 @@ class Explorer:
             if not self._checked(rise, "rise before the transit", ev):
                 return False
             if self._transit_blocked(sol.q):
-                ev["result"] = "transit sweep meets the point cloud"
-                return False
-        self._do_joints(sol.q)
+                # A joint path that turns the wrist dips the hand (up to 25 cm, boxing): go in a
+                # straight line in the tool's pose space instead, as SQF-checked actions.
+                if not self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
+                    return False
+            else:
+                self._do_joints(sol.q)
+        else:
+            self._do_joints(sol.q)
         if lift > 0 and not self._checked(Action.ee(np.array([0.0, 0.0, -lift])), "descent", ev):
             return False
         n = max(1, int(np.ceil(dist / self.config.approach_step - 1e-9)))
