@@ -351,9 +351,8 @@ class Explorer:
                     "backtrack", segment=self._segment, to="step", reason=f"sensed failure: {sensed}"
                 )
                 self._undo_last()
-                if seg.kind != MANIPULATION and self._succeeded(seg):
-                    return True  # a base that bumped near its goal backs off first, then stops there
-                continue
+                continue  # (stopping where a base backed off to, if "near the goal" held there, left
+                # the robot short of where the human stood: boxing, seed 103, then missed the box)
             early = self.config.check_success_every_action and seg.kind == MANIPULATION
             if early and self._succeeded(seg):
                 return True
