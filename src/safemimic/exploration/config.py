@@ -16,8 +16,9 @@ class ExplorationConfig:
     check_success_every_action: bool = False  # the pseudocode checks success at trajectory ends only; True
     # also checks after every manipulation action and stops as soon as the goal holds (this leaves the arm
     # wherever the goal first held, e.g. a package barely lifted before driving off, so it is off by default)
-    risk_tie: float = 0.1  # Q_safe bins treated as equal when sorting (not in the paper: without it the
-    # safety model's small differences between safe candidates decide, and the robot drifts from the human)
+    risk_tie: float = 0.1  # candidates within this of the lowest Q_safe left count as equal when sorting,
+    # the one nearest the human's first (not in the paper: without it the safety model's small differences
+    # between safe candidates decide, and the robot drifts from the human)
     pregrasp_distance: float = 0.12  # m the gripper stands back along its approach before grasping
     # The pre-grasp posture is reached by a joint-space move to a point ``transit_distance`` back along
     # the approach (farther from the object than the pre-grasp, so the unchecked joint sweep ends clear of
@@ -31,14 +32,16 @@ class ExplorationConfig:
     approach_step: float = 0.05
     # The transit's joint-space sweep is checked against the dense cloud (forward kinematics of the open
     # hand every ``transit_check_step`` rad along the straight joint path); if it meets a point, the hand
-    # first rises ``transit_clear_lift`` m by an SQF-checked action and the sweep is checked again, else
-    # the mode is given up (not in the paper; unchecked, the sweep from a carry pose beside the object
-    # pushed the fingers through it: boxing, wrist F/T at 2.3x its limit).
+    # first rises ``transit_clear_lift`` m by an SQF-checked action and the sweep is checked again (not in
+    # the paper; unchecked, the sweep from a carry pose beside the object pushed the fingers through it:
+    # boxing, wrist F/T at 2.3x its limit).
     transit_check: bool = True
     transit_check_step: float = 0.05
     transit_clear_lift: float = 0.12
     # If the joint sweep still meets the cloud after the rise, the transit goes as a straight line in the
-    # tool's pose space instead: end-effector actions of at most these (each SQF-checked)
+    # tool's pose space instead (not in the paper): end-effector actions of at most these, each SQF-checked;
+    # about half the action limits (0.15 m, 0.6 rad), so each step stays like the short actions the SQF
+    # was trained on
     cartesian_step: float = 0.08  # m
     cartesian_turn: float = 0.3  # rad
     transit_posture_weight: float = 0.2  # IK preference for postures near the current one (short sweeps)

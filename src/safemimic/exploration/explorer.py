@@ -394,7 +394,9 @@ class Explorer:
     def _grasp_view(self, seg: SegmentGoal) -> Observation:
         """A dense observation for grasp detection; if the target is barely in view, the head pans over
         ``look_pans`` and the views' raw points (all in the base frame) are merged, then the head returns
-        to the default view."""
+        to the default view. The merged observation keeps the default view's ``viewpoint``: the panned
+        camera sits a few cm from it (the pan turns the head about its own axis), so the grasp sampler's
+        thickening of the panned views' points runs along rays a few degrees off."""
         obs = self.robot.observe(dense=True)
         look = getattr(self.robot, "look", None)  # a robot without a pan head (a toy) keeps one view
         if look is None or obs.raw_points is None or obs.raw_segmentation is None:
@@ -444,10 +446,11 @@ class Explorer:
 
         def solve(
             cand: GraspCandidate, seeds: int, transits: list[tuple[float, float]], check: bool = False
-        ) -> tuple[Any, tuple[float, float]]:
-            # ``check``: a transit whose joint sweep meets the cloud gives way to the next one (the last
-            # one reachable is kept: the execution rises or goes in a straight line)
-            fallback: tuple[Any, tuple[float, float]] = (None, (0.0, 0.0))
+        ) -> tuple[Any, tuple[float, float], bool]:
+            # ``check``: a transit whose joint sweep meets the cloud gives way to the next one; if all do,
+            # the first reachable one is kept, marked blocked (the execution rises or goes in a straight
+            # line). Returns (IK solution or None, transit, blocked).
+            fallback: tuple[Any, tuple[float, float], bool] = (None, (0.0, 0.0), False)
             for d, lift in transits:
                 target = cand.pregrasp(d)
                 target[2] += lift
@@ -460,24 +463,25 @@ class Explorer:
                 if sol is None:
                     continue
                 if not check or not self._transit_blocked(np.asarray(sol.q)):
-                    return sol, (d, lift)
+                    return sol, (d, lift), False
                 if fallback[0] is None:
-                    fallback = (sol, (d, lift))
+                    fallback = (sol, (d, lift), True)
             return fallback
 
         def best(
             pose: np.ndarray, seeds: int, transits: list[tuple[float, float]], check: bool = False
         ) -> tuple[Any, np.ndarray, tuple[float, float]]:
             # A parallel-jaw grasp is the same grasp turned half a turn about its approach: take the twin
-            # whose posture is nearer the current one (no needless wrist roll sweeping the fingers around).
+            # whose posture is nearer the current one (no needless wrist roll sweeping the fingers around),
+            # a twin with a clear sweep before a blocked one.
             found = []
             for p in (pose, flipped(pose)):
-                sol, transit = solve(GraspCandidate(p, g.score), seeds, transits, check)
+                sol, transit, blocked = solve(GraspCandidate(p, g.score), seeds, transits, check)
                 if sol is not None:
-                    found.append((float(np.linalg.norm(sol.q - q_now)), sol, p, transit))
+                    found.append((blocked, float(np.linalg.norm(sol.q - q_now)), sol, p, transit))
             if not found:
                 return None, pose, (0.0, 0.0)
-            _, sol, p, transit = min(found, key=lambda f: f[0])
+            _, _, sol, p, transit = min(found, key=lambda f: (f[0], f[1]))
             return sol, p, transit
 
         q_now = self.robot.joint_command
@@ -502,7 +506,8 @@ class Explorer:
         from scipy.spatial.transform import Rotation  # noqa: PLC0415
 
         c = self.config
-        now = np.asarray(self.robot.observe().ee_pose, dtype=np.float64)
+        # from the commanded pose: arm actions are relative to it (the measured one sags by ~mm)
+        now = np.asarray(self.robot.tool_pose(self.robot.joint_command), dtype=np.float64)
         r_now = Rotation.from_quat(now[[4, 5, 6, 3]])
         turn = (Rotation.from_quat(goal[[4, 5, 6, 3]]) * r_now.inv()).as_rotvec()  # base frame
         shift = goal[:3] - now[:3]
@@ -571,9 +576,12 @@ class Explorer:
         return True
 
     def _execute_grasp(self, g: GraspCandidate, mode: int) -> bool:
-        """Transit (a joint move ending clear of the object), then SQF-checked end-effector actions down
-        the lift and along the approach, then close the gripper. False if unreachable or predicted
-        unsafe; the caller unwinds what was executed."""
+        """Transit to a pose clear of the object (a joint move whose sweep is checked against the cloud;
+        if blocked, an SQF-checked rise first, then the joint move or, still blocked, a straight-line
+        end-effector path), then SQF-checked end-effector actions down the lift and along the approach,
+        then close the gripper. False if unreachable, blocked or predicted unsafe (the reason in the
+        trace event's ``result``, the transit kind in ``transit``); the caller unwinds what was
+        executed."""
         ev = self.trace.add(
             "grasp_mode",
             segment=self._segment,
@@ -603,10 +611,13 @@ class Explorer:
                 # straight line in the tool's pose space instead, as SQF-checked actions.
                 if not self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
                     return False
+                ev["transit"] = "rise, cartesian"
             else:
                 self._do_joints(sol.q)
+                ev["transit"] = "rise, joint"
         else:
             self._do_joints(sol.q)
+            ev["transit"] = "joint"
         if lift > 0 and not self._checked(Action.ee(np.array([0.0, 0.0, -lift])), "descent", ev):
             return False
         n = max(1, int(np.ceil(dist / self.config.approach_step - 1e-9)))

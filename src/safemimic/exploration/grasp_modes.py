@@ -73,8 +73,9 @@ class GraspSamplerConfig:
     surface_thickness: float = 0.04  # m; 0 turns it off (also off when the observation has no viewpoint)
     thickness_step: float = 0.01  # m between the points added behind a seen one
     scene_voxel: float = 0.01  # m: other points are thinned to one per voxel before thickening (speed)
-    hand_clearance: float = 0.015  # m added around the palm and fingers when checking the scene (the
-    # dense grid's rays are ~1 cm apart at 1.3 m, so a seen edge can be 1 cm short of the real one)
+    hand_clearance: float = 0.015  # m added around the palm and fingers when checking the scene (not in
+    # GPD, whose hand model is exact: the dense grid's rays are ~1 cm apart at 1.3 m, so a seen edge can be
+    # 1 cm short of the real one)
     min_approach_z: float = -1.0  # approach z component >= this (-1: straight down allowed)
     max_approach_z: float = 0.35  # no approaches from below
     seed: int = 0
@@ -206,6 +207,8 @@ class GraspModeSampler:
             & (np.abs(rel[:, 2] - cz) <= c.pad_half_length)
         )
         ly = rel[local, 1]
+        if ly.shape[0] < 3:
+            return None
         width = float(ly.max() - ly.min())
         if width > c.max_width:
             return None
@@ -334,10 +337,10 @@ def voxel_thin(points: np.ndarray, voxel: float) -> np.ndarray:
 
 def thicken(points: np.ndarray, viewpoint: np.ndarray, thickness: float, step: float) -> np.ndarray:
     """(N * (1 + k), 3): ``points`` (N, 3) seen from ``viewpoint`` (3,) plus copies every ``step`` m up to
-    ``thickness`` m behind each along its view ray (k = thickness // step), all in one frame."""
+    ``thickness`` m behind each along its view ray (k = round(thickness / step)), all in one frame."""
     ray = points - viewpoint
     ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-9)
-    k = int(thickness / step + 1e-9)
+    k = int(round(thickness / step))
     offsets = step * np.arange(k + 1)  # (k + 1,)
     return (points[None] + offsets[:, None, None] * ray[None]).reshape(-1, 3)
 
