@@ -23,9 +23,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed",
         type=int,
-        default=103,
-        help="trial seed; 103 is one on which boxing succeeds with the prior-corrected SQF (of seeds "
-        "100-105, only 103 does: see the README's figures)",
+        default=108,
+        help="trial seed; 108 is one on which boxing succeeds with the prior-corrected SQF (of seeds "
+        "100-109, only 108 does: see the README's figures)",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
     # prior here: the class weighting's shift undone, Q_safe read as a failure probability (the
