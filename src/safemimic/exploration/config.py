@@ -21,10 +21,11 @@ class ExplorationConfig:
     # between safe candidates decide, and the robot drifts from the human)
     pregrasp_distance: float = 0.12  # m the gripper stands back along its approach before grasping
     # The pre-grasp posture is reached by a joint-space move to a point ``transit_distance`` back along
-    # the approach (farther from the object than the pre-grasp, so the unchecked joint sweep ends clear of
-    # it), then the approach runs as end-effector actions of at most ``approach_step``, each filtered by the
-    # SQF like any other action (not in the paper, whose grasp execution is not detailed; one 12 cm push
-    # into the object's neighbourhood is far from the short actions the SQF was trained on).
+    # the approach (farther from the object than the pre-grasp, so the joint sweep, which the SQF does not
+    # score, ends clear of it), then the approach runs as end-effector actions of at most
+    # ``approach_step``, each filtered by the SQF like any other action (not in the paper, whose grasp
+    # execution is not detailed; one 12 cm push into the object's neighbourhood is far from the short
+    # actions the SQF was trained on).
     transit_distance: float = 0.22
     transit_lift: float = 0.12  # m above that point (then a checked straight descent), the second choice:
     # the first is the point itself, unless its joint sweep meets the cloud (a lift first put the hand

@@ -555,14 +555,14 @@ class Explorer:
             clear_yet = clear_yet or not hit
         return False
 
-    def _transit_blocked(self, q_goal: np.ndarray, start: np.ndarray | None = None) -> bool:
-        """Whether the open hand, moved along the straight joint path from ``start`` (8,; default the
-        current command) to ``q_goal`` (8,), meets a point of a fresh dense cloud (see
+    def _transit_blocked(self, q_goal: np.ndarray) -> bool:
+        """Whether the open hand, moved along the straight joint path from the current command to
+        ``q_goal`` (8,), meets a point of a fresh dense cloud (see
         :meth:`_poses_blocked`): its tool pose by forward kinematics every ``transit_check_step`` rad."""
         fk = getattr(self.robot, "tool_pose", None)
         if not self.config.transit_check or fk is None:
             return False
-        q0 = np.asarray(self.robot.joint_command if start is None else start, dtype=np.float64)
+        q0 = np.asarray(self.robot.joint_command, dtype=np.float64)
         n = max(2, int(np.ceil(float(np.max(np.abs(q_goal - q0))) / self.config.transit_check_step)) + 1)
         return self._poses_blocked([np.asarray(fk(q0 + s * (q_goal - q0))) for s in np.linspace(0.0, 1.0, n)])
 

@@ -190,14 +190,11 @@ class GraspModeSampler:
         top = wz.min()  # the first surface the fingertips meet along the approach
         cz = top + min(c.pad_half_length + 0.005, (wz.max() - top) / 2)
         local = win & (np.abs(rel[:, 2] - cz) <= c.pad_half_length)
-        ly = rel[local, 1]
-        if ly.shape[0] < 3:
-            return None
-        width = float(ly.max() - ly.min())
-        if width > c.max_width:
+        fit = _fit_between_pads(rel[local, 1], c.max_width)
+        if fit is None:
             return None
         cx = float(rel[local, 0].mean())
-        cy = float((ly.max() + ly.min()) / 2)
+        cy, width = fit
         # Re-centre: the window around the seed can cut the object off at one side; all object points
         # within the fingers' reach of the centre must fit between the pads (else a pad lands on them).
         reach = open_half + c.finger_clearance + c.hand_clearance
@@ -207,12 +204,10 @@ class GraspModeSampler:
             & (np.abs(rel[:, 2] - cz) <= c.pad_half_length)
         )
         ly = rel[local, 1]
-        if ly.shape[0] < 3:
+        fit = _fit_between_pads(ly, c.max_width)
+        if fit is None:
             return None
-        width = float(ly.max() - ly.min())
-        if width > c.max_width:
-            return None
-        cy = float((ly.max() + ly.min()) / 2)
+        cy, width = fit
         # Antipodal (GPD's test): where a pad touches, the surface faces along the closing axis. One
         # camera rarely sees both contact faces (a box's back face is hidden), so one facing side is
         # required; an edge pinched diagonally has faces at 45 degrees on both sides and slips out.
@@ -296,6 +291,17 @@ def surface_normals(points: np.ndarray, k: int = 12) -> np.ndarray:
     cov = np.einsum("nki,nkj->nij", nb, nb)  # (N, 3, 3)
     _, vec = np.linalg.eigh(cov)  # ascending eigenvalues
     return vec[:, :, 0]
+
+
+def _fit_between_pads(ly: np.ndarray, max_width: float) -> tuple[float, float] | None:
+    """(centre, width) along the closing axis of the points ``ly`` (L,) between the pads, or None if
+    fewer than 3 or wider than ``max_width``."""
+    if ly.shape[0] < 3:
+        return None
+    width = float(ly.max() - ly.min())
+    if width > max_width:
+        return None
+    return float((ly.max() + ly.min()) / 2), width
 
 
 def hand_hits(points: np.ndarray, pose: np.ndarray, c: GraspSamplerConfig, margin: float) -> bool:
