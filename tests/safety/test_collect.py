@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from safemimic.safety.collect import (
+    DEFAULT_FAMILIES,
     CollectConfig,
     collect,
     collect_task_transitions,
@@ -25,7 +26,7 @@ from safemimic.safety.collect import (
 from safemimic.safety.dataset import SafetyDataset
 from safemimic.world.failure_mode import NUM_FAILURE_MODES
 
-TINY = CollectConfig(max_states={"articulated": 2, "pick_place": 2, "navigation": 2})
+TINY = CollectConfig(max_states={"articulated": 2, "pick_place": 2, "navigation": 2, "carry": 2})
 FIELDS = ("points", "points_valid", "proprio", "action", "labels", "episode", "step", "episode_seed")
 
 
@@ -63,7 +64,7 @@ def test_tiny_collect_writes_a_valid_dataset(reference: Path) -> None:
     # Episodes follow the deterministic seed / family sequence, in order.
     for e, s in enumerate(ds.episode_seeds):
         assert s == episode_seed(7, e)
-        assert ds.scene_family[e] == episode_family(("articulated", "pick_place", "navigation"), e)
+        assert ds.scene_family[e] == episode_family(DEFAULT_FAMILIES, e)
     # Branches share their state: several pairs per step, identical clouds within a step.
     first = ds.step[ds.episode == 0]
     assert np.bincount(first).min() >= 3
@@ -104,7 +105,7 @@ def test_resume_after_killed_subprocess(tmp_path: Path) -> None:
     path = tmp_path / "killed.h5"
     code = (
         "from safemimic.safety.collect import CollectConfig, collect\n"
-        "cfg = CollectConfig(max_states={'articulated': 2, 'pick_place': 2, 'navigation': 2})\n"
+        "cfg = CollectConfig(max_states={'articulated': 2, 'pick_place': 2, 'navigation': 2, 'carry': 2})\n"
         f"collect({str(path)!r}, num_pairs=10000, workers=1, seed=11, config=cfg, progress=False)\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], env={**os.environ, "OMP_NUM_THREADS": "1"})
@@ -121,7 +122,7 @@ def test_resume_after_killed_subprocess(tmp_path: Path) -> None:
     s = collect(path, num_pairs=done_pairs + 1, workers=1, seed=11, config=TINY, progress=False)
     assert s.skipped_episodes == done_eps and s.new_episodes == 1
     resumed = arrays(path)
-    fams = ("articulated", "pick_place", "navigation")
+    fams = DEFAULT_FAMILIES
     assert resumed["episode_seed"].tolist() == [episode_seed(11, e) for e in range(done_eps + 1)]
     last = run_episode(episode_family(fams, done_eps), episode_seed(11, done_eps), TINY)
     rows = resumed["episode"] == done_eps

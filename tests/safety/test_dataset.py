@@ -196,3 +196,18 @@ def test_not_a_dataset(tmp_path: Path) -> None:
         f["x"] = np.zeros(3)
     with pytest.raises(SafetyDatasetError, match="missing root attribute 'format_version'"):
         SafetyDataset(other)
+
+
+def test_concat_pools_splits_in_order(tmp_path: Path) -> None:
+    a = write_synthetic(tmp_path / "a.h5", range(0, 3), pairs=2)
+    b = write_synthetic(tmp_path / "b.h5", range(10, 12), pairs=3)
+    da, db = SafetyDataset(a), SafetyDataset(b)
+    both = SafetyDataset.concat([da, db])
+    assert len(both) == 12 and both.num_episodes == 5
+    np.testing.assert_array_equal(both.labels, np.concatenate([da.labels, db.labels]))
+    np.testing.assert_array_equal(both.episode, [0, 0, 1, 1, 2, 2, 3, 3, 3, 4, 4, 4])
+    assert both.paths == (a, b) and "a.h5 + " in repr(both)
+    with pytest.raises(SafetyDatasetError, match="two of the files"):
+        SafetyDataset.concat([da, da])
+    with pytest.raises(SafetyDatasetError, match="at least one"):
+        SafetyDataset.concat([])

@@ -106,3 +106,38 @@ def test_keep_best_returns_the_lowest_heldout_epoch(tmp_path: Path) -> None:
     assert int(np.argmin(per_epoch)) < cfg.epochs - 1  # the premise: the last epoch is not the best
     final = evaluate_losses(res.ensemble, held, res.class_weights).sum()
     np.testing.assert_allclose(final, per_epoch.min(), rtol=1e-5)
+
+
+def test_train_from_files_pools_files_and_fine_tunes(tmp_path: Path) -> None:
+    from safemimic.safety.checkpoint import load_checkpoint
+    from safemimic.safety.dataset import SafetyDatasetError
+    from safemimic.safety.train import train_from_file
+
+    a = write_synthetic(tmp_path / "a.h5", range(0, 6), pairs=4)
+    b = write_synthetic(tmp_path / "b.h5", range(100, 104), pairs=4)
+    cfg = TrainConfig(epochs=1, batch_size=8, heldout_fraction=0.3)
+    first = train_from_file(a, tmp_path / "a.pt", cfg, tiny_config(), progress=False)
+    both = train_from_file([a, b], tmp_path / "ab.pt", cfg, tiny_config(), progress=False)
+    assert both.train_pairs + both.heldout_pairs == 40
+    assert first.train_pairs + first.heldout_pairs == 24
+    # Fine-tuning starts from the checkpoint's weights: with lr -> 0 nothing moves.
+    tuned = train_from_file(
+        [a, b],
+        tmp_path / "t.pt",
+        TrainConfig(epochs=1, batch_size=8, lr=1e-12),
+        progress=False,
+        init=tmp_path / "a.pt",
+    )
+    start, end = load_checkpoint(tmp_path / "a.pt"), load_checkpoint(tuned.checkpoint)
+    assert end.model_config == start.model_config
+    for (name, pa), (_, pb) in zip(
+        start.ensemble.state_dict().items(), end.ensemble.state_dict().items(), strict=True
+    ):
+        torch.testing.assert_close(pa, pb, atol=1e-6, rtol=0, msg=name)
+    assert end.metadata["init"].endswith("a.pt") and len(end.metadata["data"]) == 2
+    with pytest.raises(SafetyDatasetError, match="differs from the architecture"):
+        train_from_file(
+            a, tmp_path / "x.pt", cfg, tiny_config(head_mlp=(8,)), progress=False, init=tmp_path / "a.pt"
+        )
+    with pytest.raises(SafetyDatasetError, match="two of the files"):
+        train_from_file([a, a], tmp_path / "y.pt", cfg, tiny_config(), progress=False)

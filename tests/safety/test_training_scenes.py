@@ -51,8 +51,8 @@ def test_collection_never_imports_task_scenes() -> None:
         "import safemimic\n"
         "base = {m for m in sys.modules if m.startswith('safemimic.tasks')}\n"
         "from safemimic.safety.collect import CollectConfig, run_episode\n"
-        "cfg = CollectConfig(max_states={'articulated': 1, 'pick_place': 1, 'navigation': 1})\n"
-        "for fam in ('articulated', 'pick_place', 'navigation'):\n"
+        "cfg = CollectConfig(max_states={'articulated': 1, 'pick_place': 1, 'navigation': 1, 'carry': 1})\n"
+        "for fam in ('articulated', 'pick_place', 'navigation', 'carry'):\n"
         "    run_episode(fam, 1, cfg)\n"
         "import safemimic.cli.collect, safemimic.safety.planner, safemimic.safety.training_scenes\n"
         "now = {m for m in sys.modules if m.startswith('safemimic.tasks')}\n"
@@ -71,3 +71,34 @@ def test_collection_never_imports_task_scenes() -> None:
         assert "safemimic.tasks" not in text.replace("never imports ``safemimic.tasks``", "").replace(
             "(``safemimic.tasks``)", ""
         ), f"{path.name} mentions safemimic.tasks"
+
+
+def test_carry_planner_puts_the_object_in_the_hand_and_drives() -> None:
+    """The carry set-up (a planned posture, the object between the fingers, the grip) leaves the object
+    held, the goal needs it held, and the nominal steps after the set-up are base motions."""
+    from safemimic.safety.planner import PlannerConfig, make_planner
+    from safemimic.safety.training_scenes import CarryScene
+
+    held = 0
+    for seed in range(3):
+        scene = make_scene("carry")
+        assert isinstance(scene, CarryScene)
+        sim = TrainingSim(scene, seed=seed)
+        sim.reset(seed)
+        planner = make_planner(scene, sim, np.random.default_rng(seed), PlannerConfig(nav_reckless=0.0))
+        step = planner.next_step()
+        assert step is not None
+        if step.joints is not None:  # the carry posture
+            sim.move_joints(step.joints)
+            step = planner.next_step()
+        assert step is not None and step.action is not None and step.action.moves_base
+        assert scene.params["gripped"] == (sim.holding == sim.model.body(scene.held.body).id)
+        held += int(scene.params["gripped"])
+        # The goal holds only at the goal and with the object in the hand.
+        assert scene.layout is not None
+        sim.data.qpos[sim.model.joint("base_x").qposadr[0]] = scene.layout.goal[0]
+        sim.data.qpos[sim.model.joint("base_y").qposadr[0]] = scene.layout.goal[1]
+        obj = sim.model.body(scene.held.body).id
+        assert scene.goal_reached(sim.model, sim.data, obj)
+        assert not scene.goal_reached(sim.model, sim.data, -1)
+    assert held >= 2, "the grip should take in most episodes"

@@ -24,7 +24,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     d = TrainConfig()
     parser.add_argument(
-        "--data", required=True, type=Path, help="safety dataset (.h5) from `safemimic collect`"
+        "--data",
+        required=True,
+        type=Path,
+        nargs="+",
+        help="safety dataset(s) (.h5) from `safemimic collect`; several are pooled",
+    )
+    parser.add_argument(
+        "--init",
+        type=Path,
+        default=None,
+        metavar="CKPT",
+        help="fine-tune this checkpoint instead of training a new ensemble (keeps its architecture)",
     )
     parser.add_argument("--out", required=True, type=Path, help="checkpoint file to write (.pt)")
     parser.add_argument(
@@ -77,6 +88,7 @@ def _fail(message: str) -> int:
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    from safemimic.safety.checkpoint import CheckpointError
     from safemimic.safety.dataset import SafetyDatasetError
     from safemimic.safety.model import SafetyModelConfig
     from safemimic.safety.train import TrainConfig, train_from_file
@@ -102,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
                 f"--model-config: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}"
             )
         model_config = SafetyModelConfig(**overrides)
+        if args.init is not None and overrides:
+            raise ValueError("--model-config cannot change the architecture of an --init checkpoint")
         device = torch.device(args.device)
         if args.threads is not None:
             if args.threads < 1:
@@ -126,17 +140,18 @@ def run(args: argparse.Namespace) -> int:
             args.data,
             out,
             config,
-            model_config,
+            None if args.init is not None else model_config,
             progress=not args.no_progress,
             device=device,
             log=None if args.json else print,
+            init=args.init,
         )
-    except SafetyDatasetError as exc:
+    except (SafetyDatasetError, CheckpointError) as exc:
         return _fail(str(exc))
     if args.json:
         r = done.result
         summary: dict[str, Any] = {
-            "data": str(args.data),
+            "data": [str(p) for p in args.data],
             "out": str(done.checkpoint),
             "train_pairs": done.train_pairs,
             "heldout_pairs": done.heldout_pairs,

@@ -60,7 +60,7 @@ class CollectConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     sensor: SensorRandomization = field(default_factory=SensorRandomization)
     max_states: Mapping[str, int] = field(
-        default_factory=lambda: {"articulated": 16, "pick_place": 18, "navigation": 12}
+        default_factory=lambda: {"articulated": 16, "pick_place": 18, "navigation": 12, "carry": 12}
     )
     max_setup_moves: int = 6  # unrecorded joint-space moves per episode (pre-grasps, recoveries)
     continue_unsafe: float = 0.15  # probability to continue along an unsafe branch (visit contact states)
@@ -176,6 +176,8 @@ def episode_arrays(family: str, seed: int, config: CollectConfig | None = None) 
     config = config or CollectConfig()
     if family not in FAMILIES:
         raise ValueError(f"unknown scene family {family!r}; choose from {sorted(FAMILIES)}")
+    if family not in config.max_states:
+        raise ValueError(f"CollectConfig.max_states has no entry for the {family!r} family; add one")
     scene_seed, sensor_seed, plan_seed, obs_seed = _spawn(seed, 4)
     sensor = config.sensor.sample(np.random.default_rng(sensor_seed))
     scene = make_scene(family)

@@ -39,7 +39,7 @@ from safemimic.world.failure_mode import NUM_FAILURE_MODES, FailureMode
 from safemimic.world.observation import PROPRIO_DIM
 
 FORMAT_VERSION = 1
-SCENE_FAMILIES = ("articulated", "pick_place", "navigation")  # the training scene families
+SCENE_FAMILIES = ("articulated", "pick_place", "navigation", "carry")  # the training scene families
 TASK_FAMILY_PREFIX = "task:"  # "task:<task name>": transitions recorded in a task scene (evaluation only)
 DEFAULT_NUM_POINTS = 1024
 # float16 halves the file and the memory of a loaded split; its spacing is <= 4 mm for |x| < 8 m,
@@ -80,7 +80,7 @@ _FIELD_MEANING = {
     "episode": "row of the pair's episode in the per-episode datasets",
     "step": "index of the pair's state within its episode",
     "episode_seed": "seed of each episode",
-    "scene_family": "articulated / pick_place / navigation, or task:<name>",
+    "scene_family": "articulated / pick_place / navigation / carry, or task:<name>",
     "scene_params": "JSON object of the randomised scene parameters",
     "goal_reached": "whether the episode reached its generic goal",
     "episode_start": "first pair row of each episode",
@@ -535,6 +535,7 @@ class SafetyDataset(Dataset[dict[str, torch.Tensor]]):
         scene_families: Iterable[str] | None = None,
     ) -> None:
         self.path = Path(path)
+        self.paths: tuple[Path, ...] = (self.path,)  # the files the pairs come from (several: concat)
         if split not in ("train", "heldout", "all"):
             raise ValueError(f"split must be 'train', 'heldout' or 'all', got {split!r}")
         self.split = split
@@ -604,6 +605,45 @@ class SafetyDataset(Dataset[dict[str, torch.Tensor]]):
         if np.any(self.labels > 1):
             raise SafetyDatasetError(f"{self.path}: dataset 'labels' holds values other than 0 and 1")
 
+    @classmethod
+    def concat(cls, parts: Sequence[SafetyDataset]) -> SafetyDataset:
+        """One dataset of the pairs of ``parts`` in order (e.g. the same split of several files).
+
+        Raises:
+            SafetyDatasetError: no part, clouds of different sizes, or an episode seed in two parts
+                (the same file given twice).
+        """
+        if not parts:
+            raise SafetyDatasetError("no dataset to concatenate; give at least one file")
+        if len(parts) == 1:
+            return parts[0]
+        sizes = {p.num_points for p in parts}
+        if len(sizes) != 1:
+            names = ", ".join(f"{p.path} ({p.num_points})" for p in parts)
+            raise SafetyDatasetError(f"the files' clouds differ in size: {names}; collect them alike")
+        seeds = np.concatenate([p.episode_seeds for p in parts])
+        if len(set(seeds.tolist())) != seeds.shape[0]:
+            raise SafetyDatasetError(
+                "an episode appears in two of the files (" + ", ".join(str(p.path) for p in parts) + "); "
+                "give each file once, each from its own collection seed"
+            )
+        out = cls.__new__(cls)
+        out.path = parts[0].path
+        out.paths = tuple(q for p in parts for q in p.paths)
+        out.split = parts[0].split
+        out.num_points = parts[0].num_points
+        out.episode_rows = np.concatenate([p.episode_rows for p in parts])
+        out.episode_seeds = seeds
+        out.scene_family = np.concatenate([p.scene_family for p in parts])
+        out.goal_reached = np.concatenate([p.goal_reached for p in parts])
+        out.scene_params = [x for p in parts for x in p.scene_params]
+        out.attrs = dict(parts[0].attrs)
+        for name in ("points", "points_valid", "proprio", "action", "labels", "step"):
+            setattr(out, name, np.concatenate([getattr(p, name) for p in parts], axis=0))
+        offsets = np.cumsum([0] + [p.num_episodes for p in parts[:-1]])
+        out.episode = np.concatenate([p.episode + o for p, o in zip(parts, offsets, strict=True)])
+        return out
+
     def __len__(self) -> int:
         return int(self.labels.shape[0])
 
@@ -640,9 +680,9 @@ class SafetyDataset(Dataset[dict[str, torch.Tensor]]):
         }
 
     def __repr__(self) -> str:
+        where = str(self.path) if len(self.paths) == 1 else " + ".join(str(p) for p in self.paths)
         return (
-            f"SafetyDataset({str(self.path)!r}, split={self.split!r}: {len(self)} pairs, "
-            f"{self.num_episodes} episodes)"
+            f"SafetyDataset({where!r}, split={self.split!r}: {len(self)} pairs, {self.num_episodes} episodes)"
         )
 
 

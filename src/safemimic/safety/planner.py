@@ -9,7 +9,8 @@ sequence:
   (straight along a drawer's slide axis, along the arc of a door about its hinge) -> release -> retreat;
 * pick-and-place: approach above the object -> descend -> grasp -> lift -> carry above the receptacle
   -> descend -> release -> retreat;
-* navigation: drive towards the goal with a potential field around the furniture.
+* navigation: drive towards the goal with a potential field around the furniture;
+* carry: the same drive with an object held at a random carry posture (set up unrecorded).
 
 :func:`sample_branches` turns a nominal action into several candidate actions from the same state
 (the nominal one with small noise, Gaussian explorations around it, purely random actions); the
@@ -31,7 +32,13 @@ import mink
 import mujoco
 import numpy as np
 
-from safemimic.safety.training_scenes import ArticulatedScene, NavigationScene, PickPlaceScene, TrainingScene
+from safemimic.safety.training_scenes import (
+    ArticulatedScene,
+    CarryScene,
+    NavigationScene,
+    PickPlaceScene,
+    TrainingScene,
+)
 from safemimic.safety.training_scenes.navigation import BASE_RADIUS
 from safemimic.world.action import (
     ACTION_DIM,
@@ -107,17 +114,21 @@ def random_unit(rng: np.random.Generator, dim: int = 3) -> np.ndarray:
     return u / max(float(np.linalg.norm(u)), 1e-9)
 
 
+DRIVING_FAMILIES = (NavigationScene.family, CarryScene.family)  # families whose nominal actions drive
+
+
 def random_action(rng: np.random.Generator, family: str) -> Action:
     """A purely random action: arm translation (sometimes with rotation), base motion or a gripper toggle."""
     v = np.zeros(ACTION_DIM)
     r = rng.random()
-    arm_share = 0.25 if family == NavigationScene.family else 0.82
+    driving = family in DRIVING_FAMILIES
+    arm_share = 0.25 if driving else 0.82
     if r < arm_share:
         v[0:3] = random_unit(rng) * rng.uniform(0.03, MAX_EE_TRANSLATION)
         if rng.random() < 0.25:
             v[3:6] = random_unit(rng) * rng.uniform(0.1, MAX_EE_ROTATION)
-    elif r < arm_share + (0.1 if family != NavigationScene.family else 0.75):
-        scale = 1.0 if family == NavigationScene.family else 0.5
+    elif r < arm_share + (0.75 if driving else 0.1):
+        scale = 1.0 if driving else 0.5
         v[6:9] = (
             rng.uniform(-0.3, 0.6) * scale,
             rng.uniform(-0.3, 0.3) * scale,
@@ -617,6 +628,90 @@ class NavigationPlanner(ScriptedPlanner):
         )
 
 
+class CarryPlanner(NavigationPlanner):
+    """The navigation drive with an object in the hand. Set-up, not recorded: a planned joint move to a
+    random carry posture (:class:`~safemimic.safety.training_scenes.carry.CarryConfig` ranges), then
+    the object is put between the open fingers (the training simulator may place bodies; gravity is
+    compensated on it until the fingers have closed) and the gripper closes. If no sampled posture is
+    reachable the robot carries at its start posture; if the grip does not take, it drives empty-handed."""
+
+    family = CarryScene.family
+
+    def __init__(
+        self, sim: TrainingSim, scene: CarryScene, rng: np.random.Generator, config: PlannerConfig
+    ) -> None:
+        super().__init__(sim, scene, rng, config)
+        if scene.held is None:
+            raise ValueError("the carry scene has no object: build the world before planning")
+        self.held = scene.held
+        self.carry = scene.carry_config
+        self._obj = sim.model.body(scene.held.body).id
+        self._scene = scene
+        self._stage = 0  # 0: posture to plan, 1: object to grip, 2: driving
+        self.gripped = False
+
+    def next_step(self) -> PlanStep | None:
+        if self.gripped and self.sim.holding != self._obj:
+            return None  # dropped: the carry is over (driving on would push the object around)
+        if self._stage == 0:
+            self._stage = 1
+            q = self._carry_posture()
+            if q is not None:
+                return PlanStep(joints=q, phase="carry_posture")
+        if self._stage == 1:
+            self._stage = 2
+            self.gripped = self._grip()
+            self._scene.params["gripped"] = self.gripped
+        return super().next_step()
+
+    def _carry_posture(self) -> np.ndarray | None:
+        c = self.carry
+        _, cr = self.command()
+        for _ in range(6):
+            yaw, tilt = float(self.rng.uniform(*c.hand_yaw)), float(self.rng.uniform(*c.hand_tilt))
+            p = np.array(
+                [self.rng.uniform(*c.hand_x), self.rng.uniform(*c.hand_y), self.rng.uniform(*c.hand_z)]
+            )
+            approach = np.array([np.cos(tilt) * np.cos(yaw), np.cos(tilt) * np.sin(yaw), -np.sin(tilt)])
+            r = tool_frame(approach, np.array([-np.sin(yaw), np.cos(yaw), 0.0]), cr)
+            q = self.plan_posture(self.to_base(p), [r, r @ np.diag([-1.0, -1.0, 1.0])])
+            if q is not None:
+                return q
+        return None
+
+    def _grip(self) -> bool:
+        """Put the object between the open fingers, close them; whether the grasp tracker holds it."""
+        sim, h = self.sim, self.held
+        m, d = sim.model, sim.data
+        site = m.site(f"gripper_{sim.world.config.arm}_grasping_frame").id
+        tool_p, tool_r = d.site_xpos[site].copy(), d.site_xmat[site].reshape(3, 3).copy()
+        # Object axes: y across the fingers; z (its height) along whichever of the tool's x and z is more
+        # vertical, pointing up (an upright object in a side grasp, standing on the palm from above).
+        y = tool_r[:, 1]
+        up_x, up_z = tool_r[2, 0], tool_r[2, 2]
+        z = (
+            tool_r[:, 0] * np.sign(up_x or 1.0)
+            if abs(up_x) >= abs(up_z)
+            else tool_r[:, 2] * np.sign(up_z or 1.0)
+        )
+        x = np.cross(y, z)
+        along = h.height if abs(up_z) > abs(up_x) else h.length  # extent along the approach (tool z)
+        centre = tool_p + tool_r[:, 2] * max(along / 2 - 0.03, 0.0)
+        jnt = m.body(self._obj).jntadr[0]
+        qa, va = int(m.jnt_qposadr[jnt]), int(m.jnt_dofadr[jnt])
+        d.qpos[qa : qa + 3] = centre
+        quat = np.zeros(4)
+        mujoco.mju_mat2Quat(quat, np.stack([x, y, z], axis=1).reshape(-1))
+        d.qpos[qa + 3 : qa + 7] = quat
+        d.qvel[va : va + 6] = 0.0
+        m.body_gravcomp[self._obj] = 1.0
+        mujoco.mj_forward(m, d)
+        sim.act(Action.close_gripper())
+        m.body_gravcomp[self._obj] = 0.0
+        sim.hold(0.2)
+        return bool(sim.holding == self._obj)
+
+
 def make_planner(
     scene: TrainingScene, sim: TrainingSim, rng: np.random.Generator, config: PlannerConfig | None = None
 ) -> ScriptedPlanner:
@@ -626,6 +721,8 @@ def make_planner(
         return ArticulatedPlanner(sim, scene, rng, config)
     if isinstance(scene, PickPlaceScene):
         return PickPlacePlanner(sim, scene, rng, config)
+    if isinstance(scene, CarryScene):  # before NavigationScene, its base class
+        return CarryPlanner(sim, scene, rng, config)
     if isinstance(scene, NavigationScene):
         return NavigationPlanner(sim, scene, rng, config)
     raise ValueError(f"no scripted planner for scene {type(scene).__name__}; use a training scene")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
@@ -188,9 +188,10 @@ def train_ensemble(
     heldout: SafetyDataset | None = None,
     progress: bool = True,
     device: str | torch.device = "cpu",
+    init: SafetyEnsemble | None = None,
 ) -> TrainResult:
-    """Train a new :class:`SafetyEnsemble` on ``train``; deterministic given ``config.seed`` (on the
-    same machine and thread count).
+    """Train a new :class:`SafetyEnsemble` on ``train`` (or go on training ``init``: fine-tuning);
+    deterministic given ``config.seed`` (on the same machine and thread count).
 
     Args:
         train: training split.
@@ -199,13 +200,22 @@ def train_ensemble(
         heldout: optional held-out split, evaluated after every epoch.
         progress: show a tqdm progress bar.
         device: where to train (the grouping runs on the CPU, the networks there).
+        init: an ensemble to start from (its weights are copied; ``model_config`` must be None or
+            equal to its config). The optimizer state starts fresh.
     """
     cfg = config or TrainConfig()
     if len(train) == 0:
         raise ValueError(f"{train!r} has no pairs to train on")
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
-    ensemble = SafetyEnsemble(model_config or SafetyModelConfig()).to(device)
+    if init is None:
+        ensemble = SafetyEnsemble(model_config or SafetyModelConfig()).to(device)
+    else:
+        if model_config is not None and model_config != init.config:
+            raise ValueError(
+                "model_config differs from the initial ensemble's config; leave it out when fine-tuning"
+            )
+        ensemble = copy.deepcopy(init).to(device)
     k = ensemble.config.num_modes
     if train.labels.shape[1] != k:
         raise ValueError(f"dataset has {train.labels.shape[1]} label columns, the ensemble {k} networks")
@@ -275,7 +285,7 @@ class FileTrainingResult(NamedTuple):
 
 
 def train_from_file(
-    data: str | Path,
+    data: str | Path | Sequence[str | Path],
     out: str | Path,
     config: TrainConfig | None = None,
     model_config: SafetyModelConfig | None = None,
@@ -283,41 +293,80 @@ def train_from_file(
     progress: bool = True,
     device: str | torch.device = "cpu",
     log: Callable[[str], None] | None = None,
+    init: str | Path | None = None,
 ) -> FileTrainingResult:
-    """Train on a safety dataset file and write the checkpoint: what ``safemimic train-sqf`` does.
+    """Train on safety dataset files and write the checkpoint: what ``safemimic train-sqf`` does.
 
-    The episodes are split by ``config.heldout_fraction`` / ``split_seed`` (a file with one episode is
-    used whole); the held-out split is evaluated after every epoch and at the end, and its metrics are
-    stored in the checkpoint's metadata with the losses.
+    ``data`` is one file or several (their pairs are pooled; each is split alike). The episodes are
+    split by ``config.heldout_fraction`` / ``split_seed`` (data with one episode is used whole); the
+    held-out split is evaluated after every epoch and at the end, and its metrics are stored in the
+    checkpoint's metadata with the losses. ``init``: a checkpoint to fine-tune instead of training a new
+    ensemble (its architecture is kept; ``model_config`` must then be None or the same).
 
     Raises:
         SafetyDatasetError: missing or invalid file, no pairs, clouds too small for the model.
+        CheckpointError: an unusable ``init`` checkpoint.
     """
-    from safemimic.safety.checkpoint import save_checkpoint  # imports this module
+    from safemimic.safety.checkpoint import load_checkpoint, save_checkpoint  # imports this module
 
     cfg = config or TrainConfig()
-    mcfg = model_config or SafetyModelConfig()
+    start: SafetyEnsemble | None = None
+    if init is not None:
+        loaded = load_checkpoint(init)
+        if model_config is not None and model_config != loaded.model_config:
+            raise SafetyDatasetError(
+                f"--model-config differs from the architecture of {init}; leave it out when fine-tuning"
+            )
+        start, model_config = loaded.ensemble, None
+    mcfg = model_config or (start.config if start is not None else SafetyModelConfig())
     say = log or (lambda _line: None)
-    path = Path(data)
-    if not path.is_file():
-        raise SafetyDatasetError(f"{path}: no such file; collect one with `safemimic collect --out {path}`")
+    paths = [Path(data)] if isinstance(data, (str, Path)) else [Path(x) for x in data]
+    if not paths:
+        raise SafetyDatasetError("no dataset given; pass at least one file from `safemimic collect`")
+    for path in paths:
+        if not path.is_file():
+            raise SafetyDatasetError(
+                f"{path}: no such file; collect one with `safemimic collect --out {path}`"
+            )
+    where = " + ".join(str(p) for p in paths)
     # With a single episode there is nothing to hold out: train on all of it.
-    use_heldout = cfg.heldout_fraction > 0 and len(read_episode_seeds(path)) >= 2
+    use_heldout = cfg.heldout_fraction > 0 and sum(len(read_episode_seeds(p)) for p in paths) >= 2
     split: Split = "train" if use_heldout else "all"
-    train = SafetyDataset(path, split, cfg.heldout_fraction, cfg.split_seed)
-    heldout = SafetyDataset(path, "heldout", cfg.heldout_fraction, cfg.split_seed) if use_heldout else None
+    train = SafetyDataset.concat(
+        [SafetyDataset(p, split, cfg.heldout_fraction, cfg.split_seed) for p in paths]
+    )
+    heldout = None
+    if use_heldout:
+        held_parts = []
+        for p in paths:
+            try:
+                held_parts.append(SafetyDataset(p, "heldout", cfg.heldout_fraction, cfg.split_seed))
+            except SafetyDatasetError:
+                if len(paths) == 1:
+                    raise
+        heldout = SafetyDataset.concat(held_parts)
     if len(train) == 0:
-        raise SafetyDatasetError(f"{path}: no pairs to train on")
+        raise SafetyDatasetError(f"{where}: no pairs to train on")
     if train.num_points < mcfg.min_points:
         raise SafetyDatasetError(
-            f"{path}: clouds of {train.num_points} points, the model needs >= {mcfg.min_points} "
+            f"{where}: clouds of {train.num_points} points, the model needs >= {mcfg.min_points} "
             "(sa1_centroids, sa1_neighbours)"
         )
     held = f", held out {len(heldout)} pairs / {heldout.num_episodes} episodes" if heldout else ""
     say(f"train: {len(train)} pairs / {train.num_episodes} episodes{held}")
     say("positive rate per mode: " + " ".join(f"{r:.3f}" for r in train.positive_rate()))
 
-    result = train_ensemble(train, cfg, mcfg, heldout=heldout, progress=progress, device=device)
+    if start is not None:
+        say(f"fine-tuning {init}")
+    result = train_ensemble(
+        train,
+        cfg,
+        None if start is not None else mcfg,
+        heldout=heldout,
+        progress=progress,
+        device=device,
+        init=start,
+    )
     for e, losses in enumerate(result.train_losses):
         line = f"epoch {e + 1:3d}  train loss {losses.sum():.4f}"
         if result.heldout_losses.shape[0]:
@@ -331,7 +380,8 @@ def train_from_file(
         say(f"held-out metrics (threshold {SQF_THRESHOLD}):")
         say(metrics_table(metrics))
     metadata = {
-        "data": str(path.resolve()),
+        "data": str(paths[0].resolve()) if len(paths) == 1 else [str(p.resolve()) for p in paths],
+        "init": None if init is None else str(Path(init).resolve()),
         "data_episodes": int(train.num_episodes + (0 if heldout is None else heldout.num_episodes)),
         "heldout_used": heldout is not None,
         "train_losses": result.train_losses.tolist(),

@@ -1,5 +1,6 @@
 """Domain-randomized training scenes for the safety Q-functions (paper Sec. III-B, Fig. "Simulation
-training domains"): articulated interaction, rigid pick-and-place and base navigation.
+training domains"): articulated interaction, rigid pick-and-place and base navigation, the last also
+with an object held in the hand ("carry": not a family of the paper's figure, see ``carry.py``).
 
 These scenes are the only ones safety data is collected in; the evaluation tasks
 (``safemimic.tasks``) are never imported here.
@@ -12,6 +13,7 @@ from safemimic.safety.training_scenes.articulated import (
     ArticulatedLayout,
     ArticulatedScene,
 )
+from safemimic.safety.training_scenes.carry import CarryConfig, CarryScene, HeldObject
 from safemimic.safety.training_scenes.common import SensorRandomization, TrainingScene
 from safemimic.safety.training_scenes.navigation import NavigationConfig, NavigationLayout, NavigationScene
 from safemimic.safety.training_scenes.pick_place import PickPlaceConfig, PickPlaceLayout, PickPlaceScene
@@ -20,6 +22,7 @@ FAMILIES: dict[str, type[TrainingScene]] = {
     ArticulatedScene.family: ArticulatedScene,
     PickPlaceScene.family: PickPlaceScene,
     NavigationScene.family: NavigationScene,
+    CarryScene.family: CarryScene,
 }
 
 
@@ -36,6 +39,9 @@ __all__ = [
     "ArticulatedConfig",
     "ArticulatedLayout",
     "ArticulatedScene",
+    "CarryConfig",
+    "CarryScene",
+    "HeldObject",
     "NavigationConfig",
     "NavigationLayout",
     "NavigationScene",

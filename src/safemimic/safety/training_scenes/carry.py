@@ -1,0 +1,100 @@
+"""Carry training scenes: base navigation among random furniture with an object held in the hand.
+
+The navigation family drives with the arm in its home posture and the gripper empty; every task's
+"navigate with X to Y" segment drives with a grasped object and the arm wherever the pick left it. This
+family fills that gap: the navigation layout (furniture, a goal) plus a free object of random shape,
+size, mass and friction that the planner puts in the hand at a random carry posture before driving
+(``safemimic.safety.planner.CarryPlanner``). The hand and the object stick out ahead of the base, so a
+drive past furniture can hit it with the arm (arm collision, F/T), and a heavy, slippery object can be
+shaken out of the grip by the base's accelerations (object drop).
+
+World frame = the robot's base frame at reset (robot at the origin facing +x).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from safemimic.safety.training_scenes.common import Range, choice, uniform
+from safemimic.safety.training_scenes.navigation import NavigationConfig, NavigationScene
+from safemimic.safety.training_scenes.pick_place import SHAPES, PickPlaceScene
+from safemimic.world.scenes.scene import SceneInfo
+
+PARKED = (30.0, 30.0, 0.0)  # world x, y, z where the object rests until the planner puts it in the hand
+
+
+@dataclass(frozen=True)
+class CarryConfig:
+    """Randomization ranges of the carry family (ours; the paper gives none)."""
+
+    navigation: NavigationConfig = field(default_factory=NavigationConfig)
+    shapes: tuple[str, ...] = SHAPES
+    grasp_width: Range = (0.03, 0.065)  # m across the fingers (opening is 9 cm), as pick-and-place
+    object_length: Range = (0.03, 0.12)  # m
+    object_height: Range = (0.05, 0.2)  # m
+    object_mass: Range = (0.05, 1.0)  # kg (the task objects weigh 0.2-0.3 kg; heavier ones shake loose)
+    object_friction: Range = (0.1, 1.2)
+    # Carry posture: tool point in the base frame at reset (the right arm's side), and the approach's
+    # tilt from horizontal (0: a side grasp, the hand pointing ahead; ~1.3: near top-down)
+    hand_x: Range = (0.35, 0.75)  # m
+    hand_y: Range = (-0.5, 0.05)  # m
+    hand_z: Range = (0.55, 1.15)  # m above the floor
+    hand_yaw: Range = (-0.7, 0.5)  # rad, heading of the approach
+    hand_tilt: Range = (-0.2, 1.3)  # rad below horizontal
+
+
+@dataclass(frozen=True)
+class HeldObject:
+    """The object the planner puts in the hand (all in m, kg)."""
+
+    body: str
+    shape: str
+    grasp_width: float  # along its local y
+    length: float  # along its local x (a cylinder's diameter is grasp_width)
+    height: float  # along its local z
+    mass: float
+    friction: float
+
+
+class CarryScene(NavigationScene):
+    family = "carry"
+
+    def __init__(self, config: CarryConfig | None = None) -> None:
+        self.carry_config = config or CarryConfig()
+        super().__init__(self.carry_config.navigation)
+        self.held: HeldObject | None = None
+
+    def _build(self, spec: mujoco.MjSpec, rng: np.random.Generator) -> SceneInfo:
+        info = super()._build(spec, rng)
+        c = self.carry_config
+        shape = choice(rng, c.shapes)
+        gw, length, height = (
+            uniform(rng, c.grasp_width),
+            uniform(rng, c.object_length),
+            uniform(rng, c.object_height),
+        )
+        if shape == "cylinder":
+            length = gw
+        mass, fric = uniform(rng, c.object_mass), uniform(rng, c.object_friction)
+        body = PickPlaceScene._add_object(
+            spec, "carried", shape, gw, length, height, mass, fric, PARKED, 0.0, (0.85, 0.2, 0.15, 1)
+        )
+        self.held = HeldObject(body, shape, gw, length, height, mass, fric)
+        self.params.update(
+            object_shape=shape,
+            object_grasp_width=gw,
+            object_length=length,
+            object_height=height,
+            object_mass=mass,
+            object_friction=fric,
+        )
+        return info
+
+    def goal_reached(self, model: mujoco.MjModel, data: mujoco.MjData, holding: int) -> bool:
+        """At the navigation goal with the object still in the hand."""
+        if self.held is None:
+            raise RuntimeError("CarryScene.goal_reached before build: build the world first")
+        return holding == model.body(self.held.body).id and super().goal_reached(model, data, holding)
