@@ -154,3 +154,67 @@ def test_reflex_undoes_a_motion_into_a_joint_limit() -> None:
     res = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(), trace=trace).run([seg])
     reasons = [e["reason"] for e in trace.of_type("backtrack")]
     assert res.success and any(r.startswith("sensed failure: j 0.010 from its limit") for r in reasons)
+
+
+class _BumpRobot(ToyRobot):
+    """A toy that bumps into something unseen past x = 0.15: it gets there, and reports the tracking
+    error of the bump (its undo is exact, as a real robot's commanded-pose inverse is)."""
+
+    def act(self, action: Action):  # type: ignore[no-untyped-def]
+        out = super().act(action)
+        if not action.is_gripper and action.ee_translation[0] > 0 and self.pos[0] > 0.15:
+            self.collisions += 1
+            return dataclasses.replace(out, tracking_error=0.05)
+        return out
+
+
+def test_a_sensed_failure_is_not_repeated_from_the_same_state() -> None:
+    """Two first steps a hair apart lead to the same blocked second step: the reflex undoes it once, and
+    from the second first step (the same state within tolerance) the memory skips it; without the
+    memory the robot presses into the obstacle again."""
+    seqs = np.zeros((3, 2, 10))
+    seqs[0, 0, 0], seqs[0, 1, 0] = 0.1, 0.1  # +x, then +x: blocked (x > 0.15)
+    seqs[1, 0, 0], seqs[1, 1, 0] = 0.101, 0.1  # a hair off the first, then the same blocked step
+    seqs[2, :, 1] = 0.1  # sideways twice: free, reaches the goal
+    for remember, collisions in ((True, 1), (False, 2)):
+        robot = _BumpRobot()
+        goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[1] >= 0.19})
+        seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
+        trace = Trace()
+        cfg = ExplorationConfig(remember_sensed_failures=remember)
+        res = Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace).run([seg])
+        assert res.success
+        assert robot.collisions == collisions
+        skipped = [c for e in trace.of_type("candidates") for c in e["candidates"] if c["sensed_before"]]
+        assert len(skipped) == (1 if remember else 0)
+
+
+def test_a_drive_after_arm_work_lifts_the_hand_and_lowers_it_on_arrival() -> None:
+    robot = ToyRobot()
+    arrived = {"n": False}
+    goal = PredicateSuccess({"work": lambda: True, "drive": lambda: arrived["n"]})
+    work = SegmentGoal("work", "manipulation", actions=(Action.ee([0.0, 0.05, 0.0]),))
+    drive_seq = np.zeros((1, 1, 10))
+    drive_seq[0, 0, 6] = 0.2
+
+    def drive_sampler(rng: np.random.Generator, m: int) -> np.ndarray:
+        arrived["n"] = True  # the toy's base motion does not move its hand; any drive arrives
+        return drive_seq
+
+    drive = SegmentGoal("drive", "navigation", sampler=drive_sampler)
+    trace = Trace()
+    res = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(sigma=0.0), trace=trace).run([work, drive])
+    assert res.success
+    steps = [(e["step"], e["executed"]) for e in trace.of_type("drive_hand")]
+    assert steps == [("lift", True), ("lower", True)]
+    zs = [e["action"][2] for e in trace.of_type("execute") if e["action"] is not None]
+    assert zs.count(0.1) == 1 and zs.count(-0.1) == 1
+    np.testing.assert_allclose(robot.pos, [0.0, 0.05, 0.0], atol=1e-9)  # back at the work's height
+    # A first drive (nothing done with the arm before it) and drive_hand_lift = 0 leave the hand alone.
+    for segs, cfg in (
+        ([drive], ExplorationConfig()),
+        ([work, drive], ExplorationConfig(drive_hand_lift=0.0)),
+    ):
+        t2 = Trace()
+        Explorer(ToyRobot(), None, goal, cfg, trace=t2).run(segs)
+        assert not t2.of_type("drive_hand")

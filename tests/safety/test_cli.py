@@ -53,6 +53,27 @@ def test_train_json(data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert load_checkpoint(ckpt).metadata["heldout_used"] is True
 
 
+def test_fine_tune_on_two_files_then_eval(
+    data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    more = write_synthetic(tmp_path / "more.h5", range(50, 54), pairs=4)
+    base, tuned = tmp_path / "base.pt", tmp_path / "tuned.pt"
+    common = ["--epochs", "1", "--batch-size", "8", "--no-progress"]
+    assert (
+        main(["train-sqf", "--data", str(data), "--out", str(base), "--model-config", TINY_JSON, *common])
+        == 0
+    )
+    args = ["train-sqf", "--data", str(data), str(more), "--init", str(base), "--out", str(tuned), *common]
+    assert main(args) == 0
+    assert "fine-tuning" in capsys.readouterr().out
+    meta = load_checkpoint(tuned).metadata
+    assert meta["init"] == str(base.resolve()) and len(meta["data"]) == 2
+    assert main(["eval-sqf", "--ckpt", str(tuned), "--data", str(more)]) == 0  # a pooled file: no note
+    assert "note:" not in capsys.readouterr().err
+    assert main([*args[: -len(common)], "--model-config", TINY_JSON, *common]) == 2
+    assert "cannot change the architecture" in _err(capsys)
+
+
 def _err(capsys: pytest.CaptureFixture[str]) -> str:
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err

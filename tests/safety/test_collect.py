@@ -165,3 +165,18 @@ def test_task_transitions_use_the_task_family(tmp_path: Path) -> None:
     s = collect_task_transitions({"tabletop": TabletopScene}, path, pairs_per_task=6, seed=0)
     assert s.num_pairs >= 6
     assert set(arrays(path)["scene_family"]) == {"task:tabletop"}
+
+
+def test_cli_planner_overrides_are_checked(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from safemimic.cli.collect import _collect_config
+    from safemimic.cli.main import main
+
+    cfg = _collect_config('{"pull_off_axis": 0.2, "branches": [2, 3]}')
+    assert cfg.planner.pull_off_axis == 0.2 and cfg.planner.branches == (2, 3)
+    assert _collect_config(None) == CollectConfig()
+    out = tmp_path / "x.h5"
+    assert main(["collect", "--out", str(out), "--pairs", "5", "--planner", '{"pull_of_axis": 0.2}']) == 2
+    err = capsys.readouterr().err
+    assert "unknown fields ['pull_of_axis']" in err and not out.exists()
+    assert main(["collect", "--out", str(out), "--pairs", "5", "--planner", "[1]"]) == 2
+    assert "JSON object" in capsys.readouterr().err

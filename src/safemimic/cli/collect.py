@@ -6,6 +6,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from safemimic.safety.collect import CollectConfig
 
 HELP = (
     "Collect labelled (point cloud, proprioception, action, failure labels) pairs for the safety "
@@ -38,6 +42,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="instead: record evaluation transitions in the task scenes (never for training)",
     )
     parser.add_argument("--pairs-per-task", type=int, default=200, help="with --task-scenes (default 200)")
+    parser.add_argument(
+        "--planner",
+        default=None,
+        metavar="JSON",
+        help="override PlannerConfig fields, e.g. '{\"pull_off_axis\": 0.2}' (resume with the same)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
@@ -60,6 +70,28 @@ def _task_factories() -> dict:
     return dict(factories())
 
 
+def _collect_config(text: str | None) -> CollectConfig:
+    """The CollectConfig with ``--planner`` overrides (JSON object of PlannerConfig fields)."""
+    import dataclasses
+    import json
+
+    from safemimic.safety.collect import CollectConfig
+    from safemimic.safety.planner import PlannerConfig
+
+    if not text:
+        return CollectConfig()
+    overrides = json.loads(text)
+    if not isinstance(overrides, dict):
+        raise ValueError("--planner must be a JSON object of PlannerConfig fields")
+    known = {f.name for f in dataclasses.fields(PlannerConfig)}
+    if set(overrides) - known:
+        raise ValueError(
+            f"--planner: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}"
+        )
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
+    return CollectConfig(planner=PlannerConfig(**fields))
+
+
 def run(args: argparse.Namespace) -> int:
     from safemimic.safety.collect import collect, collect_task_transitions
     from safemimic.safety.dataset import SafetyDatasetError
@@ -70,6 +102,10 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--workers must be >= 1, got {args.workers}")
     if args.out.exists() and args.out.is_dir():
         return _fail(f"--out {args.out} is a directory; give a .h5 file path")
+    try:
+        config = _collect_config(args.planner)
+    except (ValueError, TypeError) as exc:  # json.JSONDecodeError is a ValueError
+        return _fail(str(exc))
     try:
         if args.task_scenes:
             if args.pairs_per_task < 1:
@@ -85,6 +121,7 @@ def run(args: argparse.Namespace) -> int:
                 seed=args.seed,
                 ray_address=args.ray_address,
                 families=args.families,
+                config=config,
                 progress=not args.quiet,
             )
     except (ValueError, SafetyDatasetError) as exc:

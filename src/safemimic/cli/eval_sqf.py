@@ -86,8 +86,9 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(exc))
     if len(data) == 0:
         return _fail(f"{args.data}: the {args.split} split has no pairs")
-    trained_on = ckpt.metadata.get("data")
-    if args.split != "all" and trained_on and Path(trained_on) != Path(args.data).resolve():
+    trained_on = ckpt.metadata.get("data")  # one path, or a list of the pooled files
+    files = [trained_on] if isinstance(trained_on, str) else list(trained_on or [])
+    if args.split != "all" and files and Path(args.data).resolve() not in {Path(f) for f in files}:
         print(
             f"safemimic eval-sqf: note: the ensemble was trained on {trained_on}; for another file the "
             f"{args.split!r} split is just a subset of it -- --split all evaluates all of it",

@@ -52,6 +52,13 @@ class ExplorationConfig:
     look_pans: tuple[float, ...] = (-0.6, 0.6)
     grasp_joint_margin: float = 0.05  # rad/m a planned pre-grasp posture keeps from joint range ends
     # (0.15 let a fridge handle grasp hold in one run, but the benchmark lost boxing's grasps: 9 actions)
+    # Before a navigation segment that follows arm work (a pick, a place, an opening), the hand rises
+    # this much by an SQF-checked action, and comes back down the same once the segment succeeded (kept
+    # up if that is predicted unsafe; undone if the segment fails). Not in the paper, whose navigation
+    # is base motion only: a hand left where the human's was (a package lifted just to the box wall's
+    # height, a hand just above the counter after a place) was driven into the wall / along the counter.
+    # 0 turns it off.
+    drive_hand_lift: float = 0.1  # m
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
     # Sensed-failure reflex (not in the paper, whose Algorithm 1 backtracks only when no candidate is
     # safe): an explored action after which the robot's own sensors report trouble -- the wrist F/T in
@@ -62,6 +69,14 @@ class ExplorationConfig:
     # robot pressed against the furniture for the rest of the segment (shelving: 36 base-collision
     # actions against the counter).
     sensed_failure_reflex: bool = True
+    # The reflex remembers what it undid (not in the paper): a candidate within ``sensed_action_tolerance``
+    # (norm of the (10,) action difference) of one whose execution was sensed failing, from a state within
+    # ``sensed_state_tolerance`` (m of base position and of tool position, both in the world/base frames the
+    # robot reports), with the same grasp, is not executed again. Without it the recursion re-tried the
+    # same drive into the box wall from the same spot after every backtrack (boxing: 24 unsafe actions).
+    remember_sensed_failures: bool = True
+    sensed_state_tolerance: float = 0.03
+    sensed_action_tolerance: float = 0.03
     blocked_tolerance: float = 0.01  # m (free motions track within 1.3 mm: arm and base, measured)
     sensed_ft_bin: int = 5  # F/T bin at or above which the wrench counts as a sensed failure
     sensed_joint_margin: float = 0.02  # rad (m for the torso lift) from a range end; the same zone as the

@@ -165,6 +165,15 @@ def sample_around(actions: tuple[Action, ...], m: int, sigma: float, rng: np.ran
     return out
 
 
+def _state_key(obs: Any) -> np.ndarray:
+    """(6,) where the robot is for the sensed-failure memory: base x, y, yaw and the tool position (base
+    frame); zeros for what a (stub) observation does not report."""
+    base, ee = getattr(obs, "base_pose", None), getattr(obs, "ee_pose", None)
+    b = np.zeros(3) if base is None else np.asarray(base, dtype=np.float64).reshape(-1)[:3]
+    tool = np.zeros(3) if ee is None else np.asarray(ee, dtype=np.float64).reshape(-1)[:3]
+    return np.concatenate([b, tool])
+
+
 def tie_order(q: np.ndarray, near: np.ndarray, tie: float) -> np.ndarray:
     """Indices of candidates, lowest risk ``q`` (C,) first, where every candidate within ``tie`` of the
     lowest risk left counts as equal and the one ``near`` (C,) the human's action goes first."""
@@ -214,6 +223,9 @@ class Explorer:
         self._segment = -1
         self._budget_used = 0
         self._segment_actions = 0
+        # (grasp epoch, state (6,), action (10,)) of every explored action the reflex undid
+        self._sensed: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._grasp_epoch = 0  # executed grasps so far: a remembered failure holds for one grasp only
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(self, kind: str, action: Action | None, inverse: bool, q_safe: float | None) -> None:
@@ -300,6 +312,20 @@ class Explorer:
             return f"wrist wrench in F/T bin {int(ft_bin)}"
         return ""
 
+    def _sensed_before(self, state: np.ndarray, action: np.ndarray) -> bool:
+        """Whether ``action`` (10,) from ``state`` (6,) repeats one the reflex undid, with this grasp."""
+        c = self.config
+        if not (c.sensed_failure_reflex and c.remember_sensed_failures):
+            return False
+        for epoch, s, a in self._sensed:
+            if epoch != self._grasp_epoch:
+                continue
+            near = np.linalg.norm(s[:3] - state[:3]) <= c.sensed_state_tolerance
+            near &= np.linalg.norm(s[3:] - state[3:]) <= c.sensed_state_tolerance
+            if near and np.linalg.norm(a - action) <= c.sensed_action_tolerance:
+                return True
+        return False
+
     def _succeeded(self, seg: SegmentGoal) -> bool:
         return bool(self.success.check(seg.name, self.robot))
 
@@ -311,6 +337,8 @@ class Explorer:
         _, first = np.unique(samples[:, t], axis=0, return_index=True)
         cands = samples[np.sort(first), t]  # identical candidates (gripper steps) once, sample order kept
         obs = self.robot.observe()
+        state = _state_key(obs)
+        known = [self._sensed_before(state, c) for c in cands]
         risks = np.asarray(self.risk.risks(obs, cands), dtype=np.float64)  # (m, K)
         q = risks.max(axis=1) if risks.size else np.zeros(len(cands))
         # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
@@ -328,6 +356,7 @@ class Explorer:
                     "risks": risks[i].tolist(),
                     "q_safe": float(q[i]),
                     "filtered": bool(q[i] > eps),
+                    "sensed_before": known[i],
                 }
                 for i in order
             ],
@@ -337,6 +366,8 @@ class Explorer:
         for i in order:
             if q[i] > eps:
                 continue  # filtered (the tie order is not a strict risk sort: a safe one may follow)
+            if known[i]:
+                continue  # sensed failing from here before (see ExplorationConfig)
             if self._budget_used >= self.config.max_actions_per_mode:
                 raise _Abort()
             self.explored += 1
@@ -347,6 +378,7 @@ class Explorer:
             if sensed and seg.kind == MANIPULATION and self._succeeded(seg):
                 return True  # blocked where the goal holds (a drawer pushed shut)
             if sensed:
+                self._sensed.append((self._grasp_epoch, state, cands[i].copy()))
                 self.trace.add(
                     "backtrack", segment=self._segment, to="step", reason=f"sensed failure: {sensed}"
                 )
@@ -368,7 +400,9 @@ class Explorer:
             self._undo_last()
         return False
 
-    def _explore_segment(self, seg: SegmentGoal) -> bool:
+    def _explore_segment(self, seg: SegmentGoal, after_arm: bool = False) -> bool:
+        """One segment's ``safe_explore``; ``after_arm``: the arm was used since the last drive (a
+        navigation segment then lifts the hand first, see ``ExplorationConfig.drive_hand_lift``)."""
         m = self.config.num_samples
         if seg.sampler is not None:
             samples = np.asarray(seg.sampler(self.rng, m), dtype=np.float64)
@@ -377,7 +411,28 @@ class Explorer:
         if samples.shape[1] == 0:
             return self._succeeded(seg)
         self._budget_used = 0
-        return self._safe_explore(samples, 0, seg)
+        lift = self.config.drive_hand_lift
+        lifted = False
+        if seg.kind == NAVIGATION and after_arm and lift > 0 and samples.shape[1] > 0:
+            lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
+        ok = self._safe_explore(samples, 0, seg)
+        if ok and lifted:
+            self._hand_step(Action.ee([0.0, 0.0, -lift]), "lower")  # kept up if predicted unsafe
+        elif lifted:
+            self._undo_last(count=False)
+        return ok
+
+    def _hand_step(self, a: Action, what: str) -> bool:
+        """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""
+        risks = np.asarray(self.risk.risks(self.robot.observe(), a.vector[None]), dtype=np.float64)[0]  # (K,)
+        risk = float(risks.max()) if risks.size else 0.0
+        ok = risk <= self.config.epsilon
+        self.trace.add(
+            "drive_hand", segment=self._segment, step=what, risks=risks.tolist(), q_safe=risk, executed=ok
+        )
+        if ok:
+            self._do_action(a, risk, count=False)
+        return ok
 
     # -- grasping -------------------------------------------------------------------------------------
     def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
@@ -582,6 +637,7 @@ class Explorer:
         then close the gripper. False if unreachable, blocked or predicted unsafe (the reason in the
         trace event's ``result``, the transit kind in ``transit``); the caller unwinds what was
         executed."""
+        self._grasp_epoch += 1
         ev = self.trace.add(
             "grasp_mode",
             segment=self._segment,
@@ -677,7 +733,7 @@ class Explorer:
                     continue
                 mark = len(self.stack)
                 try:
-                    ok = self._explore_segment(seg)
+                    ok = self._explore_segment(seg, after_arm=i > 0 and segments[i - 1].kind != NAVIGATION)
                 except _Abort:
                     ok = False
                     self.trace.add("backtrack", segment=i, to="segment", reason="action budget spent")
