@@ -23,14 +23,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--seed",
         type=int,
-        default=108,
-        help="trial seed; 108 is one on which boxing succeeds with the prior-corrected SQF (of seeds "
-        "100-109, only 108 does: see the README's figures)",
+        default=101,
+        help="trial seed; 101 is one on which boxing succeeds (of seeds 100-109, 101 and 102 do with "
+        "the raw SQF outputs: see the README's figures)",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
-    # prior here: the class weighting's shift undone, Q_safe read as a failure probability (the
-    # benchmark's default stays raw, the more conservative reading)
-    add_safety_arguments(parser, calibration="prior")
+    add_safety_arguments(parser, calibration="raw")  # the benchmark's reading, the conservative one
 
 
 def ensure_checkpoint(ckpt: Path | None, out: Path) -> Path | None:
