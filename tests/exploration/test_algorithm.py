@@ -218,3 +218,44 @@ def test_a_drive_after_arm_work_lifts_the_hand_and_lowers_it_on_arrival() -> Non
         t2 = Trace()
         Explorer(ToyRobot(), None, goal, cfg, trace=t2).run(segs)
         assert not t2.of_type("drive_hand")
+
+
+class _CeilingRisk(ToyRisk):
+    """The toy's risk, plus: any upward hand motion is predicted unsafe (a shelf above the hand)."""
+
+    def risks(self, obs, actions):  # type: ignore[no-untyped-def]
+        out = super().risks(obs, actions)
+        out[np.asarray(actions)[:, 2] > 0, 0] = 0.9
+        return out
+
+
+def test_the_drive_lift_is_skipped_when_unsafe_and_undone_when_the_drive_fails() -> None:
+    from safemimic.memory.experiment import exploration_by_segment
+
+    work = SegmentGoal("work", "manipulation", actions=(Action.ee([0.0, 0.05, 0.0]),))
+    drive_seq = np.zeros((1, 1, 10))
+    drive_seq[0, 0, 6] = 0.2
+    drive = SegmentGoal("drive", "navigation", sampler=lambda rng, m: drive_seq)
+    # Predicted unsafe: skipped, the drive goes on with the hand where it was, nothing to lower.
+    robot = ToyRobot()
+    goal = PredicateSuccess({"work": lambda: True, "drive": lambda: True})
+    trace = Trace()
+    res = Explorer(robot, _CeilingRisk(robot), goal, ExplorationConfig(), trace=trace).run([work, drive])
+    assert res.success and [(e["step"], e["executed"]) for e in trace.of_type("drive_hand")] == [
+        ("lift", False)
+    ]
+    # The drive fails: the lift is undone with it, the hand ends where the work left it.
+    robot = ToyRobot()
+    goal = PredicateSuccess({"work": lambda: True, "drive": lambda: False})
+    trace = Trace()
+    cfg = ExplorationConfig(max_segment_attempts=1)
+    res = Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace).run([work, drive])
+    assert not res.success
+    np.testing.assert_allclose(robot.pos, [0.0, 0.05, 0.0], atol=1e-9)
+    # The lift and the lowering are not explored actions.
+    robot = ToyRobot()
+    goal = PredicateSuccess({"work": lambda: True, "drive": lambda: True})
+    trace = Trace()
+    res = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(), trace=trace).run([work, drive])
+    assert res.success and len(trace.of_type("drive_hand")) == 2
+    assert sum(exploration_by_segment(trace).values()) == res.explored_actions

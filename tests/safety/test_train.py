@@ -141,3 +141,13 @@ def test_train_from_files_pools_files_and_fine_tunes(tmp_path: Path) -> None:
         )
     with pytest.raises(SafetyDatasetError, match="two of the files"):
         train_from_file([a, a], tmp_path / "y.pt", cfg, tiny_config(), progress=False)
+
+
+def test_pooled_files_of_one_episode_each_train_without_a_heldout_split(tmp_path: Path) -> None:
+    from safemimic.safety.train import train_from_file
+
+    a = write_synthetic(tmp_path / "a.h5", [0], pairs=4)
+    b = write_synthetic(tmp_path / "b.h5", [1], pairs=4)
+    cfg = TrainConfig(epochs=1, batch_size=8, heldout_fraction=0.01)  # neither file holds a held-out episode
+    done = train_from_file([a, b], tmp_path / "x.pt", cfg, tiny_config(), progress=False)
+    assert done.heldout_pairs == 0 and done.train_pairs == 8

@@ -102,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--workers must be >= 1, got {args.workers}")
     if args.out.exists() and args.out.is_dir():
         return _fail(f"--out {args.out} is a directory; give a .h5 file path")
+    if args.task_scenes and args.planner:
+        return _fail("--planner has no effect with --task-scenes (no scripted planner runs there); drop it")
     try:
         config = _collect_config(args.planner)
     except (ValueError, TypeError) as exc:  # json.JSONDecodeError is a ValueError

@@ -71,9 +71,11 @@ class ExplorationConfig:
     sensed_failure_reflex: bool = True
     # The reflex remembers what it undid (not in the paper): a candidate within ``sensed_action_tolerance``
     # (norm of the (10,) action difference) of one whose execution was sensed failing, from a state within
-    # ``sensed_state_tolerance`` (m of base position and of tool position, both in the world/base frames the
-    # robot reports), with the same grasp, is not executed again. Without it the recursion re-tried the
-    # same drive into the box wall from the same spot after every backtrack (boxing: 24 unsafe actions).
+    # ``sensed_state_tolerance`` (in one norm over the base's x, y in m and yaw in rad, and in another over
+    # the tool position in the base frame, m), with the same grasp attempt, is not executed again. The key
+    # is the robot's state only: a world that changed meanwhile (a drawer opened) does not lift it. Without
+    # it the recursion re-tried the same drive into the box wall from the same spot after every backtrack
+    # (boxing: 24 unsafe actions).
     remember_sensed_failures: bool = True
     sensed_state_tolerance: float = 0.03
     sensed_action_tolerance: float = 0.03

@@ -225,7 +225,7 @@ class Explorer:
         self._segment_actions = 0
         # (grasp epoch, state (6,), action (10,)) of every explored action the reflex undid
         self._sensed: list[tuple[int, np.ndarray, np.ndarray]] = []
-        self._grasp_epoch = 0  # executed grasps so far: a remembered failure holds for one grasp only
+        self._grasp_epoch = 0  # grasp attempts so far: a remembered failure holds for one grasp only
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(self, kind: str, action: Action | None, inverse: bool, q_safe: float | None) -> None:
@@ -412,14 +412,15 @@ class Explorer:
             return self._succeeded(seg)
         self._budget_used = 0
         lift = self.config.drive_hand_lift
+        mark = len(self.stack)
         lifted = False
-        if seg.kind == NAVIGATION and after_arm and lift > 0 and samples.shape[1] > 0:
+        if seg.kind == NAVIGATION and after_arm and lift > 0:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
-        ok = self._safe_explore(samples, 0, seg)
+        ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
         if ok and lifted:
             self._hand_step(Action.ee([0.0, 0.0, -lift]), "lower")  # kept up if predicted unsafe
         elif lifted:
-            self._undo_last(count=False)
+            self._unwind(mark)  # only the lift is left: a failed safe_explore undid its own steps
         return ok
 
     def _hand_step(self, a: Action, what: str) -> bool:

@@ -5,7 +5,8 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 ``type`` and ``t`` (index) and, by type:
 
 * ``candidates``: ``segment``, ``depth``, ``candidates``: list of ``{"action": [10], "risks": [K],
-  "q_safe": float, "filtered": bool, "sensed_before": bool}`` (sorted as explored: lowest risk first);
+  "q_safe": float, "filtered": bool, "sensed_before": bool}`` (sorted as explored: lowest risk first;
+  ``sensed_before``: skipped, it was sensed failing from this state before);
 * ``execute``: ``segment``, ``kind`` (``action`` | ``joints`` | ``grasp``), ``action`` ([10] or null),
   ``inverse`` (bool: a backtrack step), ``q_safe`` (float or null), ``ee`` ([3] base frame),
   ``base`` ([3] world), ``real_failures`` ({mode: reason}, filled in by the evaluation's observer);
@@ -16,8 +17,6 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection);
 * ``drive_hand``: ``segment``, ``step`` (``lift`` before a drive that follows arm work, ``lower`` after
   it), ``risks`` ([K]), ``q_safe``, ``executed`` (False: predicted unsafe, skipped).
-
-Candidates also carry ``sensed_before`` (bool: skipped, it was sensed failing from this state before).
 """
 
 from __future__ import annotations

@@ -674,7 +674,7 @@ class CarryPlanner(NavigationPlanner):
             )
             approach = np.array([np.cos(tilt) * np.cos(yaw), np.cos(tilt) * np.sin(yaw), -np.sin(tilt)])
             r = tool_frame(approach, np.array([-np.sin(yaw), np.cos(yaw), 0.0]), cr)
-            q = self.plan_posture(self.to_base(p), [r, r @ np.diag([-1.0, -1.0, 1.0])])
+            q = self.plan_posture(p, [r, r @ np.diag([-1.0, -1.0, 1.0])])  # base frame (at reset)
             if q is not None:
                 return q
         return None

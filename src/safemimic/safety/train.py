@@ -315,7 +315,8 @@ def train_from_file(
         loaded = load_checkpoint(init)
         if model_config is not None and model_config != loaded.model_config:
             raise SafetyDatasetError(
-                f"--model-config differs from the architecture of {init}; leave it out when fine-tuning"
+                f"model_config (--model-config) differs from the architecture of {init}; leave it out "
+                "when fine-tuning: the initial checkpoint's architecture is kept"
             )
         start, model_config = loaded.ensemble, None
     mcfg = model_config or (start.config if start is not None else SafetyModelConfig())
@@ -344,7 +345,7 @@ def train_from_file(
             except SafetyDatasetError:
                 if len(paths) == 1:
                     raise
-        heldout = SafetyDataset.concat(held_parts)
+        heldout = SafetyDataset.concat(held_parts) if held_parts else None
     if len(train) == 0:
         raise SafetyDatasetError(f"{where}: no pairs to train on")
     if train.num_points < mcfg.min_points:
