@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from safemimic.safety.collect import CollectConfig
@@ -72,24 +72,11 @@ def _task_factories() -> dict:
 
 def _collect_config(text: str | None) -> CollectConfig:
     """The CollectConfig with ``--planner`` overrides (JSON object of PlannerConfig fields)."""
-    import dataclasses
-    import json
-
+    from safemimic.cli.options import dataclass_overrides
     from safemimic.safety.collect import CollectConfig
     from safemimic.safety.planner import PlannerConfig
 
-    if not text:
-        return CollectConfig()
-    overrides = json.loads(text)
-    if not isinstance(overrides, dict):
-        raise ValueError("--planner must be a JSON object of PlannerConfig fields")
-    known = {f.name for f in dataclasses.fields(PlannerConfig)}
-    if set(overrides) - known:
-        raise ValueError(
-            f"--planner: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}"
-        )
-    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
-    return CollectConfig(planner=PlannerConfig(**fields))
+    return CollectConfig(planner=dataclass_overrides(PlannerConfig, text, "--planner"))
 
 
 def run(args: argparse.Namespace) -> int:

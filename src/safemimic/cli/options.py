@@ -3,9 +3,14 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import json
 from pathlib import Path
+from typing import Any, TypeVar
 
 from safemimic.evaluation.risk_loader import CALIBRATIONS
+
+T = TypeVar("T")
 
 
 def add_safety_arguments(parser: argparse.ArgumentParser, calibration: str = "raw") -> None:
@@ -20,3 +25,23 @@ def add_safety_arguments(parser: argparse.ArgumentParser, calibration: str = "ra
         help=f"raw: class-weighted probabilities (conservative); prior: class-weight prior shift undone "
         f"(default here: {calibration})",
     )
+
+
+def dataclass_overrides(cls: type[T], text: str | None, flag: str) -> T:
+    """``cls`` (a dataclass) with the fields of the JSON object ``text`` given to ``flag`` (JSON lists become
+    tuples); ``cls()`` for no text.
+
+    Raises:
+        ValueError: not JSON, not an object, or fields ``cls`` does not have (named, with the known ones).
+        TypeError: a field value ``cls`` refuses.
+    """
+    if not text:
+        return cls()
+    overrides = json.loads(text)  # json.JSONDecodeError is a ValueError
+    if not isinstance(overrides, dict):
+        raise ValueError(f"{flag} must be a JSON object of {cls.__name__} fields")
+    known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    if set(overrides) - known:
+        raise ValueError(f"{flag}: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}")
+    fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
+    return cls(**fields)

@@ -10,7 +10,6 @@ Prints one line per epoch and the held-out metrics per failure mode, then writes
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -88,6 +87,7 @@ def _fail(message: str) -> int:
 def run(args: argparse.Namespace) -> int:
     import torch
 
+    from safemimic.cli.options import dataclass_overrides
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.safety.dataset import SafetyDatasetError
     from safemimic.safety.model import SafetyModelConfig
@@ -105,16 +105,8 @@ def run(args: argparse.Namespace) -> int:
             split_seed=args.split_seed,
             seed=args.seed,
         )
-        overrides = json.loads(args.model_config) if args.model_config else {}
-        if not isinstance(overrides, dict):
-            raise ValueError("--model-config must be a JSON object")
-        known = {f.name for f in dataclasses.fields(SafetyModelConfig)}
-        if set(overrides) - known:
-            raise ValueError(
-                f"--model-config: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}"
-            )
-        model_config = SafetyModelConfig(**overrides)
-        if args.init is not None and overrides:
+        model_config = dataclass_overrides(SafetyModelConfig, args.model_config, "--model-config")
+        if args.init is not None and args.model_config and json.loads(args.model_config):
             raise ValueError("--model-config cannot change the architecture of an --init checkpoint")
         device = torch.device(args.device)
         if args.threads is not None:

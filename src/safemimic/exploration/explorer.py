@@ -425,8 +425,7 @@ class Explorer:
 
     def _hand_step(self, a: Action, what: str) -> bool:
         """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""
-        risks = np.asarray(self.risk.risks(self.robot.observe(), a.vector[None]), dtype=np.float64)[0]  # (K,)
-        risk = float(risks.max()) if risks.size else 0.0
+        risks, risk = self._action_risk(a)
         ok = risk <= self.config.epsilon
         self.trace.add(
             "drive_hand", segment=self._segment, step=what, risks=risks.tolist(), q_safe=risk, executed=ok
@@ -622,9 +621,14 @@ class Explorer:
         n = max(2, int(np.ceil(float(np.max(np.abs(q_goal - q0))) / self.config.transit_check_step)) + 1)
         return self._poses_blocked([np.asarray(fk(q0 + s * (q_goal - q0))) for s in np.linspace(0.0, 1.0, n)])
 
+    def _action_risk(self, a: Action) -> tuple[np.ndarray, float]:
+        """The SQF's per-mode risks (K,) of the single action ``a`` from the current state, and Q_safe."""
+        risks = np.asarray(self.risk.risks(self.robot.observe(), a.vector[None]), dtype=np.float64)[0]
+        return risks, float(risks.max()) if risks.size else 0.0
+
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
-        risk = float(np.max(self.risk.risks(self.robot.observe(), a.vector[None])))
+        _, risk = self._action_risk(a)
         if risk > self.config.epsilon:
             ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
             return False
