@@ -180,3 +180,5 @@ def test_cli_planner_overrides_are_checked(tmp_path: Path, capsys: pytest.Captur
     assert "unknown fields ['pull_of_axis']" in err and not out.exists()
     assert main(["collect", "--out", str(out), "--pairs", "5", "--planner", "[1]"]) == 2
     assert "JSON object" in capsys.readouterr().err
+    assert main(["collect", "--out", str(out), "--pairs", "5", "--planner", "{bad"]) == 2
+    assert "--planner is not valid JSON" in capsys.readouterr().err and not out.exists()

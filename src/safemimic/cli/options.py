@@ -37,7 +37,10 @@ def dataclass_overrides(cls: type[T], text: str | None, flag: str) -> T:
     """
     if not text:
         return cls()
-    overrides = json.loads(text)  # json.JSONDecodeError is a ValueError
+    try:
+        overrides = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{flag} is not valid JSON ({exc}); give an object, e.g. '{{\"name\": 1}}'") from exc
     if not isinstance(overrides, dict):
         raise ValueError(f"{flag} must be a JSON object of {cls.__name__} fields")
     known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
