@@ -259,3 +259,24 @@ def test_the_drive_lift_is_skipped_when_unsafe_and_undone_when_the_drive_fails()
     res = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(), trace=trace).run([work, drive])
     assert res.success and len(trace.of_type("drive_hand")) == 2
     assert sum(exploration_by_segment(trace).values()) == res.explored_actions
+
+
+def test_a_segment_whose_goal_holds_early_still_lets_go() -> None:
+    """Open a drawer: the goal holds after the first pull, the second pull is sensed blocked (the
+    "blocked where the goal holds" exit), so the plan's closing release never ran: it is done then."""
+    robot = ToyRobot(gripper_closed=True, held_mode=0)
+    robot.walls.append((np.array([-1.0, 0.07, -1.0]), np.array([1.0, 2.0, 1.0])))  # the drawer's stop
+    pulled = PredicateSuccess({"open": lambda: robot.pos[1] > 0.04})
+    pull = Action.ee([0.0, 0.05, 0.0])
+    seg = SegmentGoal("open", "manipulation", actions=(pull, pull, Action.open_gripper()))
+    trace = Trace()
+    cfg = ExplorationConfig(sigma=0.0, num_samples=1, check_success_every_action=False)
+    res = Explorer(robot, ToyRisk(robot), pulled, cfg, trace=trace).run([seg])
+    assert res.success
+    assert not robot.gripper_closed and robot.held_mode == -1
+    # A plan that ran to its end let go itself: no extra release.
+    robot2 = ToyRobot(gripper_closed=True, held_mode=0)
+    t2 = Trace()
+    easy = PredicateSuccess({"open": lambda: robot2.pos[1] > 0.09})
+    assert Explorer(robot2, ToyRisk(robot2), easy, cfg, trace=t2).run([seg]).success
+    assert not robot2.gripper_closed and not t2.of_type("release")

@@ -59,6 +59,8 @@ class ExplorationConfig:
     # height, a hand just above the counter after a place) was driven into the wall / along the counter.
     # 0 turns it off.
     drive_hand_lift: float = 0.1  # m
+    released_opening: float = 0.08  # m: a gripper opened wider counts as having let go (fully open: 0.09);
+    # a manipulation segment whose goal held before its planned release still releases (not in the paper)
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
     # Sensed-failure reflex (not in the paper, whose Algorithm 1 backtracks only when no candidate is
     # safe): an explored action after which the robot's own sensors report trouble -- the wrist F/T in

@@ -417,11 +417,32 @@ class Explorer:
         if seg.kind == NAVIGATION and after_arm and lift > 0:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
+        if ok and seg.kind == MANIPULATION:
+            self._release_if_planned(seg)
         if ok and lifted:
             self._hand_step(Action.ee([0.0, 0.0, -lift]), "lower")  # kept up if predicted unsafe
         elif lifted:
             self._unwind(mark)  # only the lift is left: a failed safe_explore undid its own steps
         return ok
+
+    def _release_if_planned(self, seg: SegmentGoal) -> None:
+        """A manipulation segment whose plan ends with the human letting go (open, close, place) but
+        whose goal held before that step (a pull blocked where the drawer is open, a retreat filtered
+        after the goal held) still lets go: otherwise the next drive pulls the handle along (store_in_drawer,
+        seed 100: 2.5x the F/T limit and the grip torn off). SQF-checked and traced (``release``)."""
+        if not seg.actions:
+            return
+        last = seg.actions[-1]
+        if not (last.is_gripper and last.gripper_command > 0):
+            return
+        opening = getattr(self.robot.observe(), "gripper_opening", None)
+        if opening is None or opening >= self.config.released_opening:
+            return  # let go already (the plan ran to its end) or a robot without a gripper reading
+        risks, risk = self._action_risk(last)
+        ok = risk <= self.config.epsilon
+        self.trace.add("release", segment=self._segment, risks=risks.tolist(), q_safe=risk, executed=ok)
+        if ok:
+            self._do_action(last, risk, count=False)
 
     def _hand_step(self, a: Action, what: str) -> bool:
         """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""

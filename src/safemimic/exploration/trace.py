@@ -16,7 +16,9 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment);
 * ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection);
 * ``drive_hand``: ``segment``, ``step`` (``lift`` before a drive that follows arm work, ``lower`` after
-  it), ``risks`` ([K]), ``q_safe``, ``executed`` (False: predicted unsafe, skipped).
+  it), ``risks`` ([K]), ``q_safe``, ``executed`` (False: predicted unsafe, skipped);
+* ``release``: ``segment``, ``risks`` ([K]), ``q_safe``, ``executed``: the planned release of a
+  manipulation segment whose goal held before the plan's last step (the gripper opened then).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 TRACE_VERSION = 1
-EVENT_TYPES = ("candidates", "execute", "backtrack", "grasp_mode", "segment", "look", "drive_hand")
+EVENT_TYPES = ("candidates", "execute", "backtrack", "grasp_mode", "segment", "look", "drive_hand", "release")
 
 
 @dataclass

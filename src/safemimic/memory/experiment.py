@@ -130,8 +130,8 @@ class Backend(Protocol):
 def exploration_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]:
     """Forward actions executed by ``safe_explore`` per segment (their sum is the run's
     ``explored_actions``): forward ``action`` executions after a ``candidates`` event of the segment and
-    before the next ``grasp_mode`` / ``segment`` / ``drive_hand`` event (grasp executions, a drive's hand
-    lift and lower, and inverses do not count)."""
+    before the next ``grasp_mode`` / ``segment`` / ``drive_hand`` / ``release`` event (grasp executions,
+    a drive's hand lift and lower, a late release and inverses do not count)."""
     events = trace.events if isinstance(trace, Trace) else trace["events"]
     out: dict[int, int] = {}
     exploring = False
@@ -139,7 +139,7 @@ def exploration_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]:
         typ = ev.get("type")
         if typ == "candidates":
             exploring = True
-        elif typ in ("grasp_mode", "segment", "drive_hand"):
+        elif typ in ("grasp_mode", "segment", "drive_hand", "release"):
             exploring = False  # (a drive's hand lift / lower is not explored)
         elif typ == "execute" and exploring and ev.get("kind") == "action" and not ev.get("inverse"):
             s = int(ev["segment"])
