@@ -27,3 +27,25 @@ def test_snapshot_restore_roundtrip() -> None:
     sim.restore(snap)
     b = sim.act(Action.ee([0.05, 0, 0]))
     assert a.tracking_error == b.tracking_error
+
+
+def test_restore_brings_back_the_sensor_reading_and_filter() -> None:
+    """A restored state reads the wrist F/T as it was (not as the branch run last left it), and an
+    action from it gives the same wrench whatever ran in between (the collector's branches)."""
+    sim = TrainingSim(TabletopScene())
+    sim.reset(seed=0)
+    sim.act(Action.ee([0.0, 0.0, -0.05]))
+    snap = sim.snapshot()
+    w0 = sim.observe().wrench.copy()
+    sim.act(Action.ee([0.0, 0.0, 0.1], [0.3, 0.0, 0.0]))  # a fast rotating lift: another reading
+    assert not np.allclose(sim.observe().wrench, w0)
+    sim.restore(snap)
+    np.testing.assert_array_equal(sim.observe().wrench, w0)
+    a = Action.ee([0.02, 0.0, 0.0])
+    sim.act(a)
+    first = sim.observe().wrench.copy()
+    sim.restore(snap)
+    sim.act(Action.ee([0.0, 0.05, 0.0]))
+    sim.restore(snap)
+    sim.act(a)
+    np.testing.assert_allclose(sim.observe().wrench, first, atol=1e-9)

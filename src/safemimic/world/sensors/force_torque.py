@@ -55,6 +55,17 @@ class WristForceTorque:
         self._sum = np.zeros(6)
         self._n = 0
 
+    def filter_state(self) -> tuple[np.ndarray, np.ndarray, int]:
+        """The moving-average filter's state (buffer (filter_steps, 6), running sum (6,), count), so a
+        simulator snapshot can resume it (:meth:`set_filter_state`) instead of restarting it unfiltered."""
+        return self._buf.copy(), self._sum.copy(), self._n
+
+    def set_filter_state(self, state: tuple[np.ndarray, np.ndarray, int]) -> None:
+        buf, total, n = state
+        self._buf[:] = buf
+        self._sum = np.asarray(total, dtype=np.float64).copy()
+        self._n = int(n)
+
     def update(self, data: mujoco.MjData) -> np.ndarray:
         """Push this substep's reading and return the filtered wrench (6,) (running mean)."""
         k = self._n % len(self._buf)
