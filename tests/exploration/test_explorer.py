@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from safemimic.exploration.explorer import _repeats
@@ -94,3 +96,45 @@ def test_cartesian_transit_goes_in_checked_steps_and_stops_at_a_wall() -> None:
     ev = {}
     assert not ex._cartesian_transit(goal, ev)
     assert "predicted unsafe" in str(ev["result"]) and walled.collisions == 0
+
+
+class _BranchRobot(_SweepRobot):
+    """IK with two branches: the grasp pose (tool z = 1) keeps its joint margin only in branch +1; a
+    transit pose (back along the approach, z < 1) is solvable in either, the random restarts landing in
+    branch -1 (q[1] holds the branch)."""
+
+    def __init__(self, grasp_reachable: bool = True) -> None:
+        super().__init__((9.0, 9.0, 9.0))  # nothing in the way
+        self.grasp_reachable = grasp_reachable
+        self.calls: list[tuple[float, object]] = []
+
+    def solve_ee(self, pose, num_seeds=24, seed=0, min_margin=0.0, posture_weight=0.01, q_start=None):  # type: ignore[no-untyped-def]
+        from safemimic.world.control.ik import IKResult
+
+        z = float(pose[2])
+        self.calls.append((z, None if q_start is None else float(q_start[1])))
+        branch = float(q_start[1]) if q_start is not None else -1.0
+        if abs(z - 1.0) < 1e-9:
+            if not self.grasp_reachable:
+                return None
+            branch = 1.0
+        return IKResult(np.r_[0.0, branch, np.zeros(6)], 0.0, 0.0, 0)
+
+
+def test_the_transit_posture_is_planned_in_the_grasp_postures_branch() -> None:
+    """The grasp posture is solved first (with the margin) and the transit posture warm-started from
+    it; a grasp pose with no posture keeping the margin is unreachable (its descent would end at a
+    limit). ``plan_from_grasp_posture=False`` plans the transit alone."""
+    from safemimic.exploration import ExplorationConfig
+    from safemimic.exploration.explorer import Explorer
+    from safemimic.exploration.risk import ZeroRisk
+
+    g = GraspCandidate(pose=np.array([0.5, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]), score=1.0)  # approach +z
+    cfg = ExplorationConfig(grasp_base_offsets=())
+    sol, _, _, _ = Explorer(_BranchRobot(), ZeroRisk(), None, cfg)._reach_grasp(g)  # type: ignore[arg-type]
+    assert sol is not None and sol.q[1] == 1.0  # the transit in the grasp's branch
+    sol, _, _, _ = Explorer(_BranchRobot(False), ZeroRisk(), None, cfg)._reach_grasp(g)  # type: ignore[arg-type]
+    assert sol is None
+    alone = dataclasses.replace(cfg, plan_from_grasp_posture=False)
+    sol, _, _, _ = Explorer(_BranchRobot(False), ZeroRisk(), None, alone)._reach_grasp(g)  # type: ignore[arg-type]
+    assert sol is not None and sol.q[1] == -1.0

@@ -78,6 +78,7 @@ class ToyRobot:
         seed: int = 0,
         min_margin: float = 0.0,
         posture_weight: float = 0.01,
+        q_start: np.ndarray | None = None,
     ) -> ToyIK | None:
         q = np.zeros(8)
         q[0] = round(float(pose[0]) * 10)  # the toy grasp's mode is encoded in its x

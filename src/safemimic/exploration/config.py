@@ -51,6 +51,9 @@ class ExplorationConfig:
     min_target_points: int = 40
     look_pans: tuple[float, ...] = (-0.6, 0.6)
     grasp_joint_margin: float = 0.05  # rad/m a planned pre-grasp posture keeps from joint range ends
+    plan_from_grasp_posture: bool = True  # plan the grasp posture first (with that margin) and take the
+    # pre-grasp posture in its IK branch (ours): a pre-grasp planned alone, with its margin, had the
+    # straight descent turn the wrist (arm joint 7) into its limit (shelving's top-down grasp)
     # (0.15 let a fridge handle grasp hold in one run, but the benchmark lost boxing's grasps: 9 actions)
     # Before a navigation segment that follows arm work (a pick, a place, an opening), the hand rises
     # this much by an SQF-checked action, and comes back down the same once the segment succeeded (kept

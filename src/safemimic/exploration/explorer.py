@@ -527,15 +527,33 @@ class Explorer:
             # the first reachable one is kept, marked blocked (the execution rises or goes in a straight
             # line). Returns (IK solution or None, transit, blocked).
             fallback: tuple[Any, tuple[float, float], bool] = (None, (0.0, 0.0), False)
-            for d, lift in transits:
-                target = cand.pregrasp(d)
-                target[2] += lift
-                sol = self.robot.solve_ee(
-                    target,
+            at_grasp = None
+            if c.plan_from_grasp_posture:
+                at_grasp = self.robot.solve_ee(
+                    cand.pose,
                     num_seeds=seeds,
                     min_margin=c.grasp_joint_margin,
                     posture_weight=c.transit_posture_weight,
                 )
+                if at_grasp is None:
+                    return fallback  # the grasp itself keeps no margin: its descent would end at a limit
+            for d, lift in transits:
+                target = cand.pregrasp(d)
+                target[2] += lift
+                sol = None
+                if at_grasp is not None:
+                    # The transit posture in the grasp posture's IK branch: the straight descent and
+                    # approach then end where the joints keep their margin.
+                    sol = self.robot.solve_ee(
+                        target, num_seeds=0, min_margin=c.grasp_joint_margin, q_start=at_grasp.q
+                    )
+                if sol is None:
+                    sol = self.robot.solve_ee(
+                        target,
+                        num_seeds=seeds,
+                        min_margin=c.grasp_joint_margin,
+                        posture_weight=c.transit_posture_weight,
+                    )
                 if sol is None:
                     continue
                 if not check or not self._transit_blocked(np.asarray(sol.q)):

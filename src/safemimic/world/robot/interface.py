@@ -81,8 +81,10 @@ class Robot(Protocol):
         seed: int = 0,
         min_margin: float = 0.0,
         posture_weight: float = 0.01,
+        q_start: np.ndarray | None = None,
     ) -> IKSolution | None:
-        """Plan joint targets (torso + arm) putting the tool at ``pose`` (7,) in the base frame."""
+        """Plan joint targets (torso + arm) putting the tool at ``pose`` (7,) in the base frame (the
+        solver warm-starts from ``q_start`` (8,), default the current command)."""
         ...
 
     def tool_pose(self, q: np.ndarray) -> np.ndarray:

@@ -238,9 +238,11 @@ class MujocoRobot:
         seed: int = 0,
         min_margin: float = 0.0,
         posture_weight: float = 0.01,
+        q_start: np.ndarray | None = None,
     ) -> IKResult | None:
         """Joint targets (torso + arm) that put the tool at ``pose`` (7,) = position, quaternion wxyz in
-        the base frame: warm start from the current command, then ``num_seeds`` random restarts; among
+        the base frame: warm start from ``q_start`` (8,) (default: the current command), then
+        ``num_seeds`` random restarts; among
         converged solutions that keep ``min_margin`` (rad, m) from every range end, the one farthest from
         joint limits (capped at 0.3 rad) minus ``posture_weight`` x the distance (rad) from the current
         posture: raise it to prefer short joint-space sweeps over wide joint margins.
@@ -251,7 +253,8 @@ class MujocoRobot:
         target = mink.SE3(np.concatenate([pose[3:] / np.linalg.norm(pose[3:]), pose[:3]]))
         rng = np.random.default_rng(seed)
         lo, hi = self.monitor.joint_ranges[:, 0], self.monitor.joint_ranges[:, 1]
-        starts = [self._q_cmd.copy()] + [rng.uniform(lo, hi) for _ in range(num_seeds)]
+        warm = self._q_cmd.copy() if q_start is None else np.asarray(q_start, dtype=np.float64).copy()
+        starts = [warm] + [rng.uniform(lo, hi) for _ in range(num_seeds)]
         best: tuple[float, IKResult] | None = None
         for q0 in starts:
             res = self.ik.solve(target, q0)
