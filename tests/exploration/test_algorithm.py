@@ -262,8 +262,9 @@ def test_the_drive_lift_is_skipped_when_unsafe_and_undone_when_the_drive_fails()
 
 
 def test_a_segment_whose_goal_holds_early_still_lets_go() -> None:
-    """Open a drawer: the goal holds after the first pull, the second pull is sensed blocked (the
-    "blocked where the goal holds" exit), so the plan's closing release never ran: it is done then."""
+    """Open a drawer: the goal holds after the first pull, the second pull (into the drawer's stop) is
+    predicted unsafe (the "nothing safe left but the goal holds" exit), so the plan's closing release
+    never ran: it is done then, SQF-checked; one predicted unsafe is traced and not executed."""
     robot = ToyRobot(gripper_closed=True, held_mode=0)
     robot.walls.append((np.array([-1.0, 0.07, -1.0]), np.array([1.0, 2.0, 1.0])))  # the drawer's stop
     pulled = PredicateSuccess({"open": lambda: robot.pos[1] > 0.04})
@@ -280,3 +281,23 @@ def test_a_segment_whose_goal_holds_early_still_lets_go() -> None:
     easy = PredicateSuccess({"open": lambda: robot2.pos[1] > 0.09})
     assert Explorer(robot2, ToyRisk(robot2), easy, cfg, trace=t2).run([seg]).success
     assert not robot2.gripper_closed and not t2.of_type("release")
+    # The release predicted unsafe: traced, not executed, the gripper stays closed.
+    robot3 = ToyRobot(gripper_closed=True, held_mode=0)
+    robot3.walls.append((np.array([-1.0, 0.07, -1.0]), np.array([1.0, 2.0, 1.0])))
+    t3 = Trace()
+    pulled3 = PredicateSuccess({"open": lambda: robot3.pos[1] > 0.04})
+    assert Explorer(robot3, _NoLettingGo(robot3), pulled3, cfg, trace=t3).run([seg]).success
+    assert robot3.gripper_closed and [e["executed"] for e in t3.of_type("release")] == [False]
+    # The release is not an explored action (the memory experiment's count matches the run's).
+    from safemimic.memory.experiment import exploration_by_segment
+
+    assert sum(exploration_by_segment(trace).values()) == res.explored_actions
+
+
+class _NoLettingGo(ToyRisk):
+    """The toy's risk, plus: opening the gripper is predicted unsafe (an object drop)."""
+
+    def risks(self, obs, actions):  # type: ignore[no-untyped-def]
+        out = super().risks(obs, actions)
+        out[np.asarray(actions)[:, 9] > 0, 5] = 0.9
+        return out

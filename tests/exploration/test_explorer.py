@@ -100,41 +100,50 @@ def test_cartesian_transit_goes_in_checked_steps_and_stops_at_a_wall() -> None:
 
 class _BranchRobot(_SweepRobot):
     """IK with two branches: the grasp pose (tool z = 1) keeps its joint margin only in branch +1; a
-    transit pose (back along the approach, z < 1) is solvable in either, the random restarts landing in
-    branch -1 (q[1] holds the branch)."""
+    transit pose (back along the approach, z < 1) is solvable in either, except the first transit in
+    branch +1 when ``first_transit_in_branch`` is False; the random restarts land in branch -1 (q[1]
+    holds the branch)."""
 
-    def __init__(self, grasp_reachable: bool = True) -> None:
+    def __init__(self, grasp_reachable: bool = True, first_transit_in_branch: bool = True) -> None:
         super().__init__((9.0, 9.0, 9.0))  # nothing in the way
         self.grasp_reachable = grasp_reachable
-        self.calls: list[tuple[float, object]] = []
+        self.first_transit_in_branch = first_transit_in_branch
 
     def solve_ee(self, pose, num_seeds=24, seed=0, min_margin=0.0, posture_weight=0.01, q_start=None):  # type: ignore[no-untyped-def]
         from safemimic.world.control.ik import IKResult
 
         z = float(pose[2])
-        self.calls.append((z, None if q_start is None else float(q_start[1])))
         branch = float(q_start[1]) if q_start is not None else -1.0
         if abs(z - 1.0) < 1e-9:
             if not self.grasp_reachable:
                 return None
             branch = 1.0
-        return IKResult(np.r_[0.0, branch, np.zeros(6)], 0.0, 0.0, 0)
+        elif branch > 0 and not self.first_transit_in_branch and abs(z - (1.0 - 0.22)) < 1e-9:
+            return None
+        return IKResult(np.r_[z, branch, np.zeros(6)], 0.0, 0.0, 0)
 
 
 def test_the_transit_posture_is_planned_in_the_grasp_postures_branch() -> None:
-    """The grasp posture is solved first (with the margin) and the transit posture warm-started from
-    it; a grasp pose with no posture keeping the margin is unreachable (its descent would end at a
-    limit). ``plan_from_grasp_posture=False`` plans the transit alone."""
+    """The grasp posture is solved first (with the margin) and every transit is tried in its IK branch
+    before any is planned alone; a grasp pose with no posture keeping the margin falls back to the
+    transit planned alone; ``plan_from_grasp_posture=False`` always plans it alone."""
     from safemimic.exploration import ExplorationConfig
     from safemimic.exploration.explorer import Explorer
     from safemimic.exploration.risk import ZeroRisk
 
     g = GraspCandidate(pose=np.array([0.5, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]), score=1.0)  # approach +z
     cfg = ExplorationConfig(grasp_base_offsets=())
-    sol, _, _, _ = Explorer(_BranchRobot(), ZeroRisk(), None, cfg)._reach_grasp(g)  # type: ignore[arg-type]
-    assert sol is not None and sol.q[1] == 1.0  # the transit in the grasp's branch
-    sol, _, _, _ = Explorer(_BranchRobot(False), ZeroRisk(), None, cfg)._reach_grasp(g)  # type: ignore[arg-type]
-    assert sol is None
-    alone = dataclasses.replace(cfg, plan_from_grasp_posture=False)
-    sol, _, _, _ = Explorer(_BranchRobot(False), ZeroRisk(), None, alone)._reach_grasp(g)  # type: ignore[arg-type]
-    assert sol is not None and sol.q[1] == -1.0
+
+    def plan(robot: _BranchRobot, config: ExplorationConfig = cfg) -> tuple[np.ndarray, tuple[float, float]]:
+        sol, _, _, transit = Explorer(robot, ZeroRisk(), None, config)._reach_grasp(g)  # type: ignore[arg-type]
+        assert sol is not None
+        return np.asarray(sol.q), transit
+
+    q, transit = plan(_BranchRobot())
+    assert q[1] == 1.0 and transit == (cfg.transit_distance, 0.0)  # the first transit, in branch
+    q, transit = plan(_BranchRobot(first_transit_in_branch=False))
+    assert q[1] == 1.0 and transit == (cfg.transit_distance, cfg.transit_lift)  # the next one, in branch
+    q, _ = plan(_BranchRobot(grasp_reachable=False))
+    assert q[1] == -1.0  # planned alone
+    q, _ = plan(_BranchRobot(), dataclasses.replace(cfg, plan_from_grasp_posture=False))
+    assert q[1] == -1.0

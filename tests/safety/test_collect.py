@@ -99,6 +99,19 @@ def test_resume_continues_without_duplicates(reference: Path, tmp_path: Path) ->
         collect(path, num_pairs=40, workers=1, seed=8, config=TINY, progress=False)
 
 
+def test_a_file_of_another_collector_revision_is_not_resumed(tmp_path: Path) -> None:
+    from safemimic.safety.collect import COLLECTOR_REVISION
+
+    path = tmp_path / "old.h5"
+    collect(path, num_pairs=1, workers=1, seed=7, config=TINY, progress=False)
+    with h5py.File(path, "r") as f:
+        assert int(f.attrs["collector_revision"]) == COLLECTOR_REVISION
+    with h5py.File(path, "a") as f:
+        del f.attrs["collector_revision"]  # as written before the attribute existed (revision 1)
+    with pytest.raises(ValueError, match="collector revision 1"):
+        collect(path, num_pairs=20, workers=1, seed=7, config=TINY, progress=False)
+
+
 def test_resume_after_killed_subprocess(tmp_path: Path) -> None:
     """SIGKILL a collecting process, resume: no duplicate, the sequence continues, the new episode is
     the deterministic one."""

@@ -2,6 +2,7 @@
 
 import mink
 import numpy as np
+import pytest
 
 from safemimic.world.action import Action
 from safemimic.world.control.ik import ArmIK, IKConfig
@@ -100,3 +101,17 @@ def test_joint_state_reports_the_arm_chain_limits(free_robot: MujocoRobot) -> No
     for name, (lo, hi) in zip(js.names, js.limits, strict=True):
         chain = name == "torso_lift_joint" or name.startswith("arm_right_")
         assert (np.isfinite(lo) and lo < hi) if chain else (np.isnan(lo) and np.isnan(hi)), name
+
+
+def test_solve_ee_from_a_warm_start_stays_in_its_branch(free_robot: MujocoRobot) -> None:
+    """Planning a pose a few cm from the tool pose of ``q_start`` with no restarts gives a posture near
+    ``q_start`` (the same IK branch), reaching the pose; a malformed ``q_start`` is refused."""
+    q = free_robot.joint_command + np.array([0.05, 0.3, -0.2, 0.2, 0.3, 0.2, -0.2, 0.3])
+    pose = free_robot.tool_pose(q)
+    pose[2] += 0.03
+    sol = free_robot.solve_ee(pose, num_seeds=0, q_start=q)
+    assert sol is not None
+    np.testing.assert_allclose(free_robot.tool_pose(sol.q)[:3], pose[:3], atol=3e-3)
+    assert float(np.max(np.abs(sol.q - q))) < 0.3
+    with pytest.raises(ValueError, match="q_start"):
+        free_robot.solve_ee(pose, q_start=np.zeros(7))

@@ -50,11 +50,13 @@ class ExplorationConfig:
     # views are merged for grasp detection (the human stood elsewhere, so the target may be off-camera).
     min_target_points: int = 40
     look_pans: tuple[float, ...] = (-0.6, 0.6)
-    grasp_joint_margin: float = 0.05  # rad/m a planned pre-grasp posture keeps from joint range ends
-    plan_from_grasp_posture: bool = True  # plan the grasp posture first (with that margin) and take the
-    # pre-grasp posture in its IK branch (ours): a pre-grasp planned alone, with its margin, had the
-    # straight descent turn the wrist (arm joint 7) into its limit (shelving's top-down grasp)
+    grasp_joint_margin: float = 0.05  # rad/m a planned transit (and grasp) posture keeps from range ends
     # (0.15 let a fridge handle grasp hold in one run, but the benchmark lost boxing's grasps: 9 actions)
+    plan_from_grasp_posture: bool = True  # plan the grasp posture first (with that margin) and the
+    # transit posture in its IK branch (ours): a transit planned alone, with its margin, had the straight
+    # descent turn the wrist (arm joint 7) into its limit (shelving's top-down grasp). A grasp with no
+    # such posture, or whose branch reaches no transit, falls back to the transit planned alone, after
+    # the grasps (and twins) planned in branch.
     # Before a navigation segment that follows arm work (a pick, a place, an opening), the hand rises
     # this much by an SQF-checked action, and comes back down the same once the segment succeeded (kept
     # up if that is predicted unsafe; undone if the segment fails). Not in the paper, whose navigation
@@ -62,8 +64,8 @@ class ExplorationConfig:
     # height, a hand just above the counter after a place) was driven into the wall / along the counter.
     # 0 turns it off.
     drive_hand_lift: float = 0.1  # m
-    released_opening: float = 0.08  # m: a gripper opened wider counts as having let go (fully open: 0.09);
-    # a manipulation segment whose goal held before its planned release still releases (not in the paper)
+    released_opening: float = 0.08  # m: a gripper opened wider counts as open (fully open: 0.09); a
+    # manipulation segment whose goal held before its planned release still releases (not in the paper)
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends
     # Sensed-failure reflex (not in the paper, whose Algorithm 1 backtracks only when no candidate is
     # safe): an explored action after which the robot's own sensors report trouble -- the wrist F/T in

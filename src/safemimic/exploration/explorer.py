@@ -429,20 +429,27 @@ class Explorer:
         """A manipulation segment whose plan ends with the human letting go (open, close, place) but
         whose goal held before that step (a pull blocked where the drawer is open, a retreat filtered
         after the goal held) still lets go: otherwise the next drive pulls the handle along (store_in_drawer,
-        seed 100: 2.5x the F/T limit and the grip torn off). SQF-checked and traced (``release``)."""
+        seed 100: 2.5x the F/T limit and the grip torn off). SQF-checked and traced (``release``); one
+        predicted unsafe is not executed (the segment still counts as achieved, and the next segment's
+        candidates are scored with the hand still closed)."""
         if not seg.actions:
             return
         last = seg.actions[-1]
-        if not (last.is_gripper and last.gripper_command > 0):
+        if not (last.is_gripper and last.gripper_command > 0) or not self._gripper_closed():
             return
-        opening = getattr(self.robot.observe(), "gripper_opening", None)
-        if opening is None or opening >= self.config.released_opening:
-            return  # let go already (the plan ran to its end) or a robot without a gripper reading
         risks, risk = self._action_risk(last)
         ok = risk <= self.config.epsilon
         self.trace.add("release", segment=self._segment, risks=risks.tolist(), q_safe=risk, executed=ok)
         if ok:
             self._do_action(last, risk, count=False)
+
+    def _gripper_closed(self) -> bool:
+        """Whether the last gripper command still in effect (on the undo stack) closed the gripper; with
+        none there, whether the gripper reads narrower than ``released_opening``."""
+        for step in reversed(self.stack):
+            if step.kind == "action" and step.action is not None and step.action.is_gripper:
+                return step.action.gripper_command < 0
+        return float(self.robot.observe().gripper_opening) < self.config.released_opening
 
     def _hand_step(self, a: Action, what: str) -> bool:
         """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""
@@ -516,18 +523,21 @@ class Explorer:
 
         Returns (IK solution or None, base twist to execute first or None, grasp pose (7,) in the base
         frame after that base motion, the transit (distance back along the approach, lift) it reaches).
-        Transits are tried in :meth:`_transits` order; base offsets nearest first (mobile manipulation:
-        the robot steps back or sideways to fit a grasp mode, as a person would)."""
+        Transits are tried in :meth:`_transits` order, first in the IK branch of a grasp posture that
+        keeps ``grasp_joint_margin`` (``plan_from_grasp_posture``); base offsets nearest first (mobile
+        manipulation: the robot steps back or sideways to fit a grasp mode, as a person would)."""
         c = self.config
 
         def solve(
             cand: GraspCandidate, seeds: int, transits: list[tuple[float, float]], check: bool = False
-        ) -> tuple[Any, tuple[float, float], bool]:
+        ) -> tuple[Any, tuple[float, float], bool, bool]:
             # ``check``: a transit whose joint sweep meets the cloud gives way to the next one; if all do,
             # the first reachable one is kept, marked blocked (the execution rises or goes in a straight
-            # line). Returns (IK solution or None, transit, blocked).
-            fallback: tuple[Any, tuple[float, float], bool] = (None, (0.0, 0.0), False)
-            at_grasp = None
+            # line). Every transit is first planned in the grasp posture's IK branch (see
+            # ``plan_from_grasp_posture``), then, if none is reachable and clear there, alone.
+            # Returns (IK solution or None, transit, blocked, planned in the grasp's branch).
+            fallback: tuple[Any, tuple[float, float], bool, bool] = (None, (0.0, 0.0), False, False)
+            passes: list[np.ndarray | None] = [None]
             if c.plan_from_grasp_posture:
                 at_grasp = self.robot.solve_ee(
                     cand.pose,
@@ -535,31 +545,25 @@ class Explorer:
                     min_margin=c.grasp_joint_margin,
                     posture_weight=c.transit_posture_weight,
                 )
-                if at_grasp is None:
-                    return fallback  # the grasp itself keeps no margin: its descent would end at a limit
-            for d, lift in transits:
-                target = cand.pregrasp(d)
-                target[2] += lift
-                sol = None
                 if at_grasp is not None:
-                    # The transit posture in the grasp posture's IK branch: the straight descent and
-                    # approach then end where the joints keep their margin.
-                    sol = self.robot.solve_ee(
-                        target, num_seeds=0, min_margin=c.grasp_joint_margin, q_start=at_grasp.q
-                    )
-                if sol is None:
+                    passes.insert(0, np.asarray(at_grasp.q))
+            for q_branch in passes:
+                for d, lift in transits:
+                    target = cand.pregrasp(d)
+                    target[2] += lift
                     sol = self.robot.solve_ee(
                         target,
-                        num_seeds=seeds,
+                        num_seeds=seeds if q_branch is None else 0,
                         min_margin=c.grasp_joint_margin,
                         posture_weight=c.transit_posture_weight,
+                        q_start=q_branch,
                     )
-                if sol is None:
-                    continue
-                if not check or not self._transit_blocked(np.asarray(sol.q)):
-                    return sol, (d, lift), False
-                if fallback[0] is None:
-                    fallback = (sol, (d, lift), True)
+                    if sol is None:
+                        continue
+                    if not check or not self._transit_blocked(np.asarray(sol.q)):
+                        return sol, (d, lift), False, q_branch is not None
+                    if fallback[0] is None:
+                        fallback = (sol, (d, lift), True, q_branch is not None)
             return fallback
 
         def best(
@@ -567,15 +571,18 @@ class Explorer:
         ) -> tuple[Any, np.ndarray, tuple[float, float]]:
             # A parallel-jaw grasp is the same grasp turned half a turn about its approach: take the twin
             # whose posture is nearer the current one (no needless wrist roll sweeping the fingers around),
-            # a twin with a clear sweep before a blocked one.
+            # one planned in its grasp posture's branch before one planned alone (whose descent may run
+            # a joint into its limit), then a twin with a clear sweep before a blocked one.
             found = []
             for p in (pose, flipped(pose)):
-                sol, transit, blocked = solve(GraspCandidate(p, g.score), seeds, transits, check)
+                sol, transit, blocked, in_branch = solve(GraspCandidate(p, g.score), seeds, transits, check)
                 if sol is not None:
-                    found.append((blocked, float(np.linalg.norm(sol.q - q_now)), sol, p, transit))
+                    found.append(
+                        (blocked, not in_branch, float(np.linalg.norm(sol.q - q_now)), sol, p, transit)
+                    )
             if not found:
                 return None, pose, (0.0, 0.0)
-            _, _, sol, p, transit = min(found, key=lambda f: (f[0], f[1]))
+            _, _, _, sol, p, transit = min(found, key=lambda f: (f[1], f[0], f[2]))
             return sol, p, transit
 
         q_now = self.robot.joint_command
@@ -691,7 +698,7 @@ class Explorer:
             result="",
         )
         obs = self.robot.observe()
-        if obs.gripper_opening < 0.08:
+        if obs.gripper_opening < self.config.released_opening:
             self._do_action(Action.open_gripper(), count=False)
         sol, base_move, pose, (dist, lift) = self._reach_grasp(g)
         if sol is None:

@@ -50,6 +50,9 @@ if TYPE_CHECKING:  # the dataset module imports torch: workers only build plain 
     from safemimic.safety.dataset import Episode
 
 DEFAULT_PAIRS = 43_200  # paper, Fig. "Simulation training domains": 43200 state-action pairs
+# Written to every file as ``collector_revision``; a resume across revisions is refused. 2: a restored
+# branch state keeps the wrist F/T reading and filter (2026-12-13; 1 had the last sibling's reading).
+COLLECTOR_REVISION = 2
 DEFAULT_FAMILIES: tuple[str, ...] = tuple(FAMILIES)
 
 
@@ -292,10 +295,29 @@ def _committed(path: Path) -> tuple[list[int], list[str], list[int]]:
     return seeds, fams, lengths
 
 
+def _file_revision(path: Path) -> int:
+    """The ``collector_revision`` attribute of ``path`` (1 where it is missing: files written before
+    the attribute existed); the current revision for a missing file."""
+    if not path.exists():
+        return COLLECTOR_REVISION
+    try:
+        with h5py.File(path, "r") as f:
+            return int(f.attrs.get("collector_revision", 1))
+    except OSError:
+        return COLLECTOR_REVISION  # not HDF5: the writer reports what is wrong
+
+
 def _resume_point(path: Path, seed: int, families: tuple[str, ...]) -> int:
     """Number of leading episodes of this collection already in ``path``; raises if the file holds
-    episodes of another collection (another seed or families)."""
+    episodes of another collection (another seed or families) or of another collector revision."""
     seeds, fams, _ = _committed(path)
+    rev = _file_revision(path)
+    if seeds and rev != COLLECTOR_REVISION:
+        raise ValueError(
+            f"{path} was collected by collector revision {rev}, this is revision {COLLECTOR_REVISION} "
+            f"(see COLLECTOR_REVISION in safemimic/safety/collect.py); its episodes would mix with "
+            f"differently labelled ones: write to a new --out"
+        )
     for e, (s, fam) in enumerate(zip(seeds, fams, strict=True)):
         if s != episode_seed(seed, e) or fam != episode_family(families, e):
             raise ValueError(
@@ -391,6 +413,7 @@ def collect(
     t0 = time.perf_counter()
     new_pairs = new_eps = 0
     with SafetyDatasetWriter(path) as writer:
+        writer.set_attrs(collector_revision=COLLECTOR_REVISION)
         if writer.num_episodes != start:  # the writer dropped an interrupted episode: it is redone
             start = writer.num_episodes
         bar = tqdm(

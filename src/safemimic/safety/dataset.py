@@ -346,6 +346,11 @@ class SafetyDatasetWriter:
             self._file.close()
             raise
 
+    def set_attrs(self, **attrs: Any) -> None:
+        """Write file-level attributes (e.g. the collector's revision) next to the schema's own."""
+        for k, v in attrs.items():
+            self._file.attrs[k] = v
+
     def _create(self, num_points: int) -> None:
         f = self._file
         for group, chunk_rows in ((_PAIR_FIELDS, ROW_CHUNK), (_EPISODE_FIELDS, ROW_CHUNK)):

@@ -242,18 +242,24 @@ class MujocoRobot:
     ) -> IKResult | None:
         """Joint targets (torso + arm) that put the tool at ``pose`` (7,) = position, quaternion wxyz in
         the base frame: warm start from ``q_start`` (8,) (default: the current command), then
-        ``num_seeds`` random restarts; among
-        converged solutions that keep ``min_margin`` (rad, m) from every range end, the one farthest from
-        joint limits (capped at 0.3 rad) minus ``posture_weight`` x the distance (rad) from the current
-        posture: raise it to prefer short joint-space sweeps over wide joint margins.
+        ``num_seeds`` random restarts; among converged solutions that keep ``min_margin`` (rad, m) from
+        every range end, the one farthest from joint limits (capped at 0.3 rad) minus ``posture_weight``
+        x the distance (rad) from the warm start: raise it to prefer short joint-space sweeps over wide
+        joint margins. With ``num_seeds=0`` the solution stays in the warm start's IK branch.
         ``None`` if no restart converges (the pose is out of reach)."""
         pose = np.asarray(pose, dtype=np.float64)
         if pose.shape != (7,) or not np.all(np.isfinite(pose)):
             raise ValueError(f"pose must be 7 finite numbers (xyz + quaternion wxyz), got {pose!r}")
+        if q_start is not None:
+            q_start = np.asarray(q_start, dtype=np.float64)
+            if q_start.shape != (8,) or not np.all(np.isfinite(q_start)):
+                raise ValueError(
+                    f"q_start must be 8 finite joint positions (torso + 7 arm joints), got {q_start!r}"
+                )
         target = mink.SE3(np.concatenate([pose[3:] / np.linalg.norm(pose[3:]), pose[:3]]))
         rng = np.random.default_rng(seed)
         lo, hi = self.monitor.joint_ranges[:, 0], self.monitor.joint_ranges[:, 1]
-        warm = self._q_cmd.copy() if q_start is None else np.asarray(q_start, dtype=np.float64).copy()
+        warm = self._q_cmd.copy() if q_start is None else q_start.copy()
         starts = [warm] + [rng.uniform(lo, hi) for _ in range(num_seeds)]
         best: tuple[float, IKResult] | None = None
         for q0 in starts:
@@ -264,7 +270,7 @@ class MujocoRobot:
             if float(np.min(gaps)) < min_margin:
                 continue
             margin = float(np.min(gaps[1:]))  # the score looks at the arm joints
-            score = min(margin, 0.3) - posture_weight * float(np.linalg.norm(res.q - self._q_cmd))
+            score = min(margin, 0.3) - posture_weight * float(np.linalg.norm(res.q - warm))
             if best is None or score > best[0]:
                 best = (score, res)
         return None if best is None else best[1]

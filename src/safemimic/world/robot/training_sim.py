@@ -26,12 +26,13 @@ class SimSnapshot:
     ee_cmd: np.ndarray  # (7,) wxyz + xyz of the commanded tool pose
     grasp_body: int
     grasp_articulated: bool
-    # The wrist F/T sensor as the robot last read it and its filter, and the solver's warm start: without
-    # them a restored state reported the F/T bin of whichever branch ran last, and the next action started
-    # with an unfiltered sensor (spikier labels than the deployment robot's, which never restores).
-    wrench: np.ndarray | None = None  # (6,) filtered wrench
-    ft_filter: tuple[np.ndarray, np.ndarray, int] | None = None
-    qacc_warmstart: np.ndarray | None = None
+    # The wrist F/T sensor as the robot last read it (6,) and its moving-average filter: without them a
+    # restored state reported the F/T bin of whichever branch ran last, and the next action started with
+    # an unfiltered sensor (spikier labels than the deployment robot's, which never restores). The
+    # solver's warm start is not kept (``mj_forward`` at the restored state recomputes it), nor how long
+    # a held body has been out of pad contact (restarts at 0: a few substeps' more grace).
+    wrench: np.ndarray
+    ft_filter: tuple[np.ndarray, np.ndarray, int]
 
 
 class TrainingSim(MujocoRobot):
@@ -50,7 +51,6 @@ class TrainingSim(MujocoRobot):
             grasp_articulated=self.monitor.grasp.articulated,
             wrench=self.monitor.wrench.copy(),
             ft_filter=self.monitor.ft.filter_state(),
-            qacc_warmstart=d.qacc_warmstart.copy(),
         )
 
     def restore(self, snap: SimSnapshot) -> None:
@@ -65,11 +65,6 @@ class TrainingSim(MujocoRobot):
         self._ee_cmd = mink.SE3(snap.ee_cmd.copy())
         self.monitor.on_gripper_opened()
         self.monitor.grasp.body, self.monitor.grasp.articulated = snap.grasp_body, snap.grasp_articulated
-        if snap.ft_filter is None or snap.wrench is None:
-            self.monitor.ft.reset()
-        else:
-            self.monitor.ft.set_filter_state(snap.ft_filter)
-            self.monitor.wrench = snap.wrench.copy()
-        if snap.qacc_warmstart is not None:
-            d.qacc_warmstart[:] = snap.qacc_warmstart
+        self.monitor.ft.set_filter_state(snap.ft_filter)
+        self.monitor.wrench = snap.wrench.copy()
         mujoco.mj_forward(self.model, d)
