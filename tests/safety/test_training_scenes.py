@@ -102,3 +102,46 @@ def test_carry_planner_puts_the_object_in_the_hand_and_drives() -> None:
         assert scene.goal_reached(sim.model, sim.data, obj)
         assert not scene.goal_reached(sim.model, sim.data, -1)
     assert held >= 2, "the grip should take in most episodes"
+
+
+def test_careful_pulls_follow_the_joint_and_stay_under_the_ft_limit() -> None:
+    """With ``careful_pulls`` every held-handle state adds short steps along the drawer's joint; one
+    executed from the state keeps the wrist wrench under the F/T limit (the arm is stiff: the same
+    length off the joint's direction does not)."""
+    from safemimic.safety import collect as C
+    from safemimic.safety.planner import PlannerConfig
+    from safemimic.world.action import Action
+
+    seed = 9  # a drawer the planner grips within a few steps
+    scene_seed, sensor_seed, plan_seed, obs_seed = C._spawn(seed, 4)
+    scene = make_scene("articulated")
+    sim = TrainingSim(scene, C.robot_config(0.0, 0.25), seed=scene_seed)
+    sim.config = C.robot_config(0.0, scene.home_torso)
+    sim.reset(obs_seed)
+    planner = C.make_planner(scene, sim, np.random.default_rng(plan_seed), PlannerConfig(careful_pulls=2))
+    assert scene.params["kind"] == "drawer"
+    for _ in range(60):
+        step = planner.next_step()
+        assert step is not None
+        if step.phase == "pull":
+            break
+        if step.joints is not None:
+            sim.move_joints(step.joints)
+        else:
+            assert step.action is not None and not step.extra
+            sim.act(step.action)
+    assert step.phase == "pull" and len(step.extra) == 2
+    axis = planner.rot_to_base(sim.data.xaxis[planner._joint].copy()[:, None])[:, 0] * planner._sign
+    snap = sim.snapshot()
+    for a in step.extra:
+        t = a.ee_translation
+        assert 0.0 < float(np.linalg.norm(t)) <= 0.06
+        off = t - axis * float(t @ axis)
+        assert float(np.linalg.norm(off)) < 0.012  # millimetres off the joint's direction
+        sim.restore(snap)
+        sim.act(a)
+        assert sim.monitor.ft.ratio(sim.monitor.wrench) < 0.7
+    perp = np.cross(axis, [0.0, 0.0, 1.0])
+    sim.restore(snap)
+    sim.act(Action.ee(0.03 * perp / np.linalg.norm(perp)))
+    assert sim.monitor.ft.ratio(sim.monitor.wrench) > 0.5

@@ -212,6 +212,7 @@ def episode_arrays(family: str, seed: int, config: CollectConfig | None = None) 
         proprio = obs.proprio()
         snap = sim.snapshot()
         cands, k = sample_branches(step.action, rng, config.planner, family)
+        cands = [*cands, *step.extra]
         after: list[SimSnapshot] = []
         safe: list[bool] = []
         for a in cands:

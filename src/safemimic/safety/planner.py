@@ -82,6 +82,10 @@ class PlannerConfig:
     pull_off_axis: float = 0.5  # share of nominal pulls turned off the joint's direction ...
     pull_off_angle: tuple[float, float] = (0.5, 1.3)  # ... by this much (rad): the handle may slip out
     pull_yank: float = 0.25  # share of nominal pulls that are a fast yank (max translation)
+    careful_pulls: int = 0  # extra candidates per held-handle state: short steps along the joint ...
+    careful_pull_step: tuple[float, float] = (0.005, 0.05)  # ... this long (m) ...
+    careful_pull_noise: float = 0.003  # ... with this much noise (m); 0 pulls keep the collector as
+    # it wrote runs/sqf_data3.h5; the shipped checkpoint's articulated file used 2 (docs/safety.md)
     pick_joint_move_probability: float = 0.9  # pick-and-place: reach the pre-grasp by a joint move
     approach_patience: int = 4  # Cartesian approach steps before another planned joint move is allowed
     fast_lift_probability: float = 0.5  # episodes lifting/carrying at full speed with wrist jerks
@@ -95,6 +99,7 @@ class PlanStep:
     action: Action | None = None
     joints: np.ndarray | None = None
     phase: str = ""
+    extra: tuple[Action, ...] = ()  # more candidate actions from this state (labelled like the others)
 
 
 # -- action helpers ----------------------------------------------------------------------------------
@@ -395,7 +400,8 @@ class ArticulatedPlanner(ScriptedPlanner):
             if self._scene.goal_reached(sim.model, sim.data, sim.holding):
                 self._released = True
                 return PlanStep(action=Action.open_gripper(), phase="release")
-            return PlanStep(action=self._pull(), phase="pull")
+            careful = tuple(self._careful_pull() for _ in range(c.careful_pulls))
+            return PlanStep(action=self._pull(), phase="pull", extra=careful)
         if self.gripper_closed():
             self.new_attempt()
             return PlanStep(action=Action.open_gripper(), phase="reopen")
@@ -410,10 +416,36 @@ class ArticulatedPlanner(ScriptedPlanner):
     def _pull(self) -> Action:
         """One step opening (closing: pushing back) the part, following its joint from the commanded
         tool pose; some steps are turned off the joint's direction or yanked (grasp-loss positives)."""
-        d, c, rng = self.sim.data, self.config, self.rng
+        c, rng = self.config, self.rng
         step = float(rng.uniform(*c.pull_step))
         if rng.random() < c.pull_yank:
             step = MAX_EE_TRANSLATION
+        v = self._along_joint(step)
+        if rng.random() < c.pull_off_axis:
+            # Turn the translation about a random axis perpendicular to it (off the joint's direction).
+            t = v[0:3]
+            n = float(np.linalg.norm(t))
+            if n > 1e-6:
+                perp = random_unit(rng)
+                perp -= t * (perp @ t) / n**2
+                perp /= max(float(np.linalg.norm(perp)), 1e-9)
+                ang = float(rng.uniform(*c.pull_off_angle))
+                v[0:3] = mink.SO3.exp(perp * ang).as_matrix() @ t
+        return clip_action(v)
+
+    def _careful_pull(self) -> Action:
+        """A short step along the joint with millimetre noise: the small, well-aimed motions a person's
+        opening is made of (the arm is stiff: 1 cm off the joint's direction already reads 0.3-0.9 of the
+        F/T limit, so the noisy branches alone left the data with hardly a safe held-handle action)."""
+        c, rng = self.config, self.rng
+        v = self._along_joint(float(rng.uniform(*c.careful_pull_step)))
+        v[0:3] += rng.normal(0.0, c.careful_pull_noise, 3)
+        return clip_action(v)
+
+    def _along_joint(self, step: float) -> np.ndarray:
+        """(10,) the action moving the held handle ``step`` m along its joint (a door: along its arc,
+        turning the hand with it), from the commanded tool pose."""
+        d = self.sim.data
         axis_w = d.xaxis[self._joint].copy()
         cp, cr = self.command()
         v = np.zeros(ACTION_DIM)
@@ -428,17 +460,7 @@ class ArticulatedPlanner(ScriptedPlanner):
             rot = mink.SO3.exp(axis * dtheta).as_matrix()
             v[0:3] = anchor + rot @ rel - cp
             v[3:6] = axis * dtheta
-        if rng.random() < c.pull_off_axis:
-            # Turn the translation about a random axis perpendicular to it (off the joint's direction).
-            t = v[0:3]
-            n = float(np.linalg.norm(t))
-            if n > 1e-6:
-                perp = random_unit(rng)
-                perp -= t * (perp @ t) / n**2
-                perp /= max(float(np.linalg.norm(perp)), 1e-9)
-                ang = float(rng.uniform(*c.pull_off_angle))
-                v[0:3] = mink.SO3.exp(perp * ang).as_matrix() @ t
-        return clip_action(v)
+        return v
 
 
 class PickPlacePlanner(ScriptedPlanner):
