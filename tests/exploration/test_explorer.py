@@ -126,13 +126,13 @@ class _BranchRobot(_SweepRobot):
 def test_the_transit_posture_is_planned_in_the_grasp_postures_branch() -> None:
     """The grasp posture is solved first (with the margin) and every transit is tried in its IK branch
     before any is planned alone; a grasp pose with no posture keeping the margin falls back to the
-    transit planned alone; ``plan_from_grasp_posture=False`` always plans it alone."""
+    transit planned alone; ``plan_from_grasp_posture=False`` (the default) always plans it alone."""
     from safemimic.exploration import ExplorationConfig
     from safemimic.exploration.explorer import Explorer
     from safemimic.exploration.risk import ZeroRisk
 
     g = GraspCandidate(pose=np.array([0.5, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0]), score=1.0)  # approach +z
-    cfg = ExplorationConfig(grasp_base_offsets=())
+    cfg = ExplorationConfig(grasp_base_offsets=(), plan_from_grasp_posture=True)
 
     def plan(robot: _BranchRobot, config: ExplorationConfig = cfg) -> tuple[np.ndarray, tuple[float, float]]:
         sol, _, _, transit = Explorer(robot, ZeroRisk(), None, config)._reach_grasp(g)  # type: ignore[arg-type]

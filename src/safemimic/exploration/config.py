@@ -52,11 +52,14 @@ class ExplorationConfig:
     look_pans: tuple[float, ...] = (-0.6, 0.6)
     grasp_joint_margin: float = 0.05  # rad/m a planned transit (and grasp) posture keeps from range ends
     # (0.15 let a fridge handle grasp hold in one run, but the benchmark lost boxing's grasps: 9 actions)
-    plan_from_grasp_posture: bool = True  # plan the grasp posture first (with that margin) and the
+    plan_from_grasp_posture: bool = False  # plan the grasp posture first (with that margin) and the
     # transit posture in its IK branch (ours): a transit planned alone, with its margin, had the straight
     # descent turn the wrist (arm joint 7) into its limit (shelving's top-down grasp). A grasp with no
     # such posture, or whose branch reaches no transit, falls back to the transit planned alone, after
-    # the grasps (and twins) planned in branch.
+    # the grasps (and twins) planned in branch. Off by default: measured (SafeMimic, shipped checkpoint,
+    # seeds 100-101, runs/bench12_oldck vs runs/bench10) shelving seed 100 went 1 -> 4 of 5 stages but
+    # fill_pot seed 101 lost its saucepan grasp (6 -> 1 of 8) and unsafe actions over shelving,
+    # erase_whiteboard and fill_pot rose 53 -> 107.
     # Before a navigation segment that follows arm work (a pick, a place, an opening), the hand rises
     # this much by an SQF-checked action, and comes back down the same once the segment succeeded (kept
     # up if that is predicted unsafe; undone if the segment fails). Not in the paper, whose navigation
