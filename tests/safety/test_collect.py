@@ -195,3 +195,13 @@ def test_cli_planner_overrides_are_checked(tmp_path: Path, capsys: pytest.Captur
     assert "JSON object" in capsys.readouterr().err
     assert main(["collect", "--out", str(out), "--pairs", "5", "--planner", "{bad"]) == 2
     assert "--planner is not valid JSON" in capsys.readouterr().err and not out.exists()
+
+
+def test_a_resume_with_other_planner_settings_is_refused(tmp_path: Path) -> None:
+    import dataclasses
+
+    path = tmp_path / "p.h5"
+    collect(path, num_pairs=1, workers=1, seed=7, config=TINY, progress=False)
+    other = dataclasses.replace(TINY, planner=dataclasses.replace(TINY.planner, pull_off_axis=0.2))
+    with pytest.raises(ValueError, match="other planner settings"):
+        collect(path, num_pairs=20, workers=1, seed=7, config=other, progress=False)

@@ -106,11 +106,12 @@ def test_carry_planner_puts_the_object_in_the_hand_and_drives() -> None:
 
 def test_careful_pulls_follow_the_joint_and_stay_under_the_ft_limit() -> None:
     """With ``careful_pulls`` every held-handle state adds short steps along the drawer's joint; one
-    executed from the state keeps the wrist wrench under the F/T limit (the arm is stiff: the same
-    length off the joint's direction does not)."""
+    executed from the state stays under the F/T limit at every substep (no label) and ends under 0.7 of
+    it, while 3 cm across the joint's direction ends at more than half of it (the arm is stiff)."""
     from safemimic.safety import collect as C
     from safemimic.safety.planner import PlannerConfig
     from safemimic.world.action import Action
+    from safemimic.world.failure_mode import FailureMode
 
     seed = 9  # a drawer the planner grips within a few steps
     scene_seed, sensor_seed, plan_seed, obs_seed = C._spawn(seed, 4)
@@ -140,8 +141,10 @@ def test_careful_pulls_follow_the_joint_and_stay_under_the_ft_limit() -> None:
         assert float(np.linalg.norm(off)) < 0.012  # millimetres off the joint's direction
         sim.restore(snap)
         sim.act(a)
+        labels = sim.last_safety.labels()  # over every substep, as the collector labels
+        assert labels[FailureMode.FORCE_TORQUE] == 0 and labels[FailureMode.GRASP_LOSS] == 0
         assert sim.monitor.ft.ratio(sim.monitor.wrench) < 0.7
     perp = np.cross(axis, [0.0, 0.0, 1.0])
     sim.restore(snap)
     sim.act(Action.ee(0.03 * perp / np.linalg.norm(perp)))
-    assert sim.monitor.ft.ratio(sim.monitor.wrench) > 0.5
+    assert sim.monitor.ft.ratio(sim.monitor.wrench) > 0.5  # end of the action: most of the limit

@@ -57,9 +57,9 @@ class ExplorationConfig:
     # descent turn the wrist (arm joint 7) into its limit (shelving's top-down grasp). A grasp with no
     # such posture, or whose branch reaches no transit, falls back to the transit planned alone, after
     # the grasps (and twins) planned in branch. Off by default: measured (SafeMimic, shipped checkpoint,
-    # seeds 100-101, runs/bench12_oldck vs runs/bench10) shelving seed 100 went 1 -> 4 of 5 stages but
-    # fill_pot seed 101 lost its saucepan grasp (6 -> 1 of 8) and unsafe actions over shelving,
-    # erase_whiteboard and fill_pot rose 53 -> 107.
+    # seeds 100-101, runs/bench12_oldck vs runs/bench13) shelving seed 100 went 1 -> 4 of 5 stages but
+    # seed 101 made 80 unsafe actions instead of 9, and fill_pot seed 101 lost its saucepan grasp (6 -> 1
+    # of 8 stages); unsafe actions over shelving, erase_whiteboard and fill_pot 65 -> 107.
     # Before a navigation segment that follows arm work (a pick, a place, an opening), the hand rises
     # this much by an SQF-checked action, and comes back down the same once the segment succeeded (kept
     # up if that is predicted unsafe; undone if the segment fails). Not in the paper, whose navigation

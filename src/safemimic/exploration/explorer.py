@@ -533,8 +533,8 @@ class Explorer:
         ) -> tuple[Any, tuple[float, float], bool, bool]:
             # ``check``: a transit whose joint sweep meets the cloud gives way to the next one; if all do,
             # the first reachable one is kept, marked blocked (the execution rises or goes in a straight
-            # line). Every transit is first planned in the grasp posture's IK branch (see
-            # ``plan_from_grasp_posture``), then, if none is reachable and clear there, alone.
+            # line). With ``plan_from_grasp_posture`` (off by default) every transit is first planned in
+            # the grasp posture's IK branch, then, if none is reachable and clear there, alone.
             # Returns (IK solution or None, transit, blocked, planned in the grasp's branch).
             fallback: tuple[Any, tuple[float, float], bool, bool] = (None, (0.0, 0.0), False, False)
             passes: list[np.ndarray | None] = [None]
@@ -571,8 +571,8 @@ class Explorer:
         ) -> tuple[Any, np.ndarray, tuple[float, float]]:
             # A parallel-jaw grasp is the same grasp turned half a turn about its approach: take the twin
             # whose posture is nearer the current one (no needless wrist roll sweeping the fingers around),
-            # one planned in its grasp posture's branch before one planned alone (whose descent may run
-            # a joint into its limit), then a twin with a clear sweep before a blocked one.
+            # (with ``plan_from_grasp_posture``) one planned in its grasp posture's branch before one
+            # planned alone, then a twin with a clear sweep before a blocked one.
             found = []
             for p in (pose, flipped(pose)):
                 sol, transit, blocked, in_branch = solve(GraspCandidate(p, g.score), seeds, transits, check)

@@ -19,7 +19,9 @@ deployment robot (no restore) for evaluation only; this module never imports ``s
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+import json
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -51,14 +53,16 @@ if TYPE_CHECKING:  # the dataset module imports torch: workers only build plain 
 
 DEFAULT_PAIRS = 43_200  # paper, Fig. "Simulation training domains": 43200 state-action pairs
 # Written to every file as ``collector_revision``; a resume across revisions is refused. 2: a restored
-# branch state keeps the wrist F/T reading and filter (2026-12-13; 1 had the last sibling's reading).
+# branch state keeps the wrist F/T reading, its filter and the solver warm start (2026-12-13; 1 had the
+# last sibling's F/T reading).
 COLLECTOR_REVISION = 2
 DEFAULT_FAMILIES: tuple[str, ...] = tuple(FAMILIES)
 
 
 @dataclass(frozen=True)
 class CollectConfig:
-    """Episode settings. ``max_states`` bounds the states visited per episode (each gives 3-5 pairs)."""
+    """Episode settings. ``max_states`` bounds the states visited per episode (each gives 3-5 pairs, plus
+    ``planner.careful_pulls`` in a held-handle state)."""
 
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     sensor: SensorRandomization = field(default_factory=SensorRandomization)
@@ -411,10 +415,19 @@ def collect(
     config = config or CollectConfig()
     path = Path(out_path)
     start = _resume_point(path, seed, fams)
+    planner_json = json.dumps(dataclasses.asdict(config.planner), sort_keys=True)
+    if start > 0:
+        with h5py.File(path, "r") as f:
+            written = f.attrs.get("planner_config")
+        if written is not None and str(written) != planner_json:
+            raise ValueError(
+                f"{path} was collected with other planner settings ({written}); resume it with the same "
+                f"--planner, or write to a new --out"
+            )
     t0 = time.perf_counter()
     new_pairs = new_eps = 0
     with SafetyDatasetWriter(path) as writer:
-        writer.set_attrs(collector_revision=COLLECTOR_REVISION)
+        writer.set_attrs(collector_revision=COLLECTOR_REVISION, planner_config=planner_json)
         if writer.num_episodes != start:  # the writer dropped an interrupted episode: it is redone
             start = writer.num_episodes
         bar = tqdm(

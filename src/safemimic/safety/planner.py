@@ -84,8 +84,9 @@ class PlannerConfig:
     pull_yank: float = 0.25  # share of nominal pulls that are a fast yank (max translation)
     careful_pulls: int = 0  # extra candidates per held-handle state: short steps along the joint ...
     careful_pull_step: tuple[float, float] = (0.005, 0.05)  # ... this long (m) ...
-    careful_pull_noise: float = 0.003  # ... with this much noise (m); 0 pulls keep the collector as
-    # it wrote runs/sqf_data3.h5; the shipped checkpoint's articulated file used 2 (docs/safety.md)
+    careful_pull_noise: float = 0.003  # ... with this much noise (m). 0 keeps the collector as it
+    # was; runs/sqf_art3.h5 (not in the shipped checkpoint, docs/safety.md) used 2. Careful pulls are
+    # often the safe branch an episode continues with, so they also change which states follow.
     pick_joint_move_probability: float = 0.9  # pick-and-place: reach the pre-grasp by a joint move
     approach_patience: int = 4  # Cartesian approach steps before another planned joint move is allowed
     fast_lift_probability: float = 0.5  # episodes lifting/carrying at full speed with wrist jerks

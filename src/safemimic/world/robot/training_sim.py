@@ -29,10 +29,12 @@ class SimSnapshot:
     # The wrist F/T sensor as the robot last read it (6,) and its moving-average filter: without them a
     # restored state reported the F/T bin of whichever branch ran last, and the next action started with
     # an unfiltered sensor (spikier labels than the deployment robot's, which never restores). The
-    # solver's warm start is not kept (``mj_forward`` at the restored state recomputes it), nor how long
-    # a held body has been out of pad contact (restarts at 0: a few substeps' more grace).
+    # solver's warm start (nv,): ``mj_forward`` does not reset it, so without it a branch started from
+    # the last sibling's. Not kept: how long a held body has been out of pad contact (restarts at 0: a
+    # few substeps' more grace).
     wrench: np.ndarray
     ft_filter: tuple[np.ndarray, np.ndarray, int]
+    qacc_warmstart: np.ndarray
 
 
 class TrainingSim(MujocoRobot):
@@ -51,6 +53,7 @@ class TrainingSim(MujocoRobot):
             grasp_articulated=self.monitor.grasp.articulated,
             wrench=self.monitor.wrench.copy(),
             ft_filter=self.monitor.ft.filter_state(),
+            qacc_warmstart=d.qacc_warmstart.copy(),
         )
 
     def restore(self, snap: SimSnapshot) -> None:
@@ -67,4 +70,5 @@ class TrainingSim(MujocoRobot):
         self.monitor.grasp.body, self.monitor.grasp.articulated = snap.grasp_body, snap.grasp_articulated
         self.monitor.ft.set_filter_state(snap.ft_filter)
         self.monitor.wrench = snap.wrench.copy()
+        d.qacc_warmstart[:] = snap.qacc_warmstart
         mujoco.mj_forward(self.model, d)
