@@ -195,6 +195,8 @@ def test_cli_planner_overrides_are_checked(tmp_path: Path, capsys: pytest.Captur
     assert "JSON object" in capsys.readouterr().err
     assert main(["collect", "--out", str(out), "--pairs", "5", "--planner", "{bad"]) == 2
     assert "--planner is not valid JSON" in capsys.readouterr().err and not out.exists()
+    assert main(["collect", "--out", str(out), "--pairs", "5", "--planner", '{"careful_pulls": 1.5}']) == 2
+    assert "careful_pulls must be a whole number" in capsys.readouterr().err and not out.exists()
 
 
 def test_a_resume_with_other_planner_settings_is_refused(tmp_path: Path) -> None:

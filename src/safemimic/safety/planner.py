@@ -92,6 +92,20 @@ class PlannerConfig:
     fast_lift_probability: float = 0.5  # episodes lifting/carrying at full speed with wrist jerks
     jerk_rotation: tuple[float, float] = (0.15, 0.45)  # rad, wrist jerk in half the fast lift/carry steps
 
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.careful_pulls, bool)
+            or not isinstance(self.careful_pulls, int)
+            or self.careful_pulls < 0
+        ):
+            raise ValueError(f"careful_pulls must be a whole number >= 0, got {self.careful_pulls!r}")
+        lo, hi = self.careful_pull_step
+        if not 0.0 < lo <= hi or self.careful_pull_noise < 0.0:
+            raise ValueError(
+                f"careful_pull_step must be 0 < low <= high and careful_pull_noise >= 0, got "
+                f"{self.careful_pull_step!r} and {self.careful_pull_noise!r}"
+            )
+
 
 @dataclass(frozen=True)
 class PlanStep:
