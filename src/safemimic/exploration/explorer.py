@@ -437,11 +437,7 @@ class Explorer:
         last = seg.actions[-1]
         if not (last.is_gripper and last.gripper_command > 0) or not self._gripper_closed():
             return
-        risks, risk = self._action_risk(last)
-        ok = risk <= self.config.epsilon
-        self.trace.add("release", segment=self._segment, risks=risks.tolist(), q_safe=risk, executed=ok)
-        if ok:
-            self._do_action(last, risk, count=False)
+        self._traced_step(last, "release")
 
     def _gripper_closed(self) -> bool:
         """Whether the last gripper command still in effect (on the undo stack) closed the gripper; with
@@ -453,11 +449,14 @@ class Explorer:
 
     def _hand_step(self, a: Action, what: str) -> bool:
         """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""
+        return self._traced_step(a, "drive_hand", step=what)
+
+    def _traced_step(self, a: Action, event: str, **fields: Any) -> bool:
+        """Execute the single action ``a`` (not counted as explored) unless the SQF predicts it unsafe;
+        a trace ``event`` with ``fields``, the per-mode risks, Q_safe and whether it was executed."""
         risks, risk = self._action_risk(a)
         ok = risk <= self.config.epsilon
-        self.trace.add(
-            "drive_hand", segment=self._segment, step=what, risks=risks.tolist(), q_safe=risk, executed=ok
-        )
+        self.trace.add(event, segment=self._segment, **fields, risks=risks.tolist(), q_safe=risk, executed=ok)
         if ok:
             self._do_action(a, risk, count=False)
         return ok

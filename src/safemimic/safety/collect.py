@@ -300,23 +300,26 @@ def _committed(path: Path) -> tuple[list[int], list[str], list[int]]:
     return seeds, fams, lengths
 
 
-def _file_revision(path: Path) -> int:
-    """The ``collector_revision`` attribute of ``path`` (1 where it is missing: files written before
-    the attribute existed); the current revision for a missing file."""
+def _provenance(path: Path) -> tuple[int, str | None]:
+    """The ``collector_revision`` (1 where it is missing: files written before the attribute existed)
+    and ``planner_config`` (None where missing) attributes of ``path``; the current revision and None
+    for a missing file or one that is not HDF5 (the writer then reports what is wrong)."""
     if not path.exists():
-        return COLLECTOR_REVISION
+        return COLLECTOR_REVISION, None
     try:
         with h5py.File(path, "r") as f:
-            return int(f.attrs.get("collector_revision", 1))
+            planner = f.attrs.get("planner_config")
+            return int(f.attrs.get("collector_revision", 1)), None if planner is None else str(planner)
     except OSError:
-        return COLLECTOR_REVISION  # not HDF5: the writer reports what is wrong
+        return COLLECTOR_REVISION, None
 
 
-def _resume_point(path: Path, seed: int, families: tuple[str, ...]) -> int:
+def _resume_point(path: Path, seed: int, families: tuple[str, ...], planner_json: str) -> int:
     """Number of leading episodes of this collection already in ``path``; raises if the file holds
-    episodes of another collection (another seed or families) or of another collector revision."""
+    episodes of another collection (another seed or families), of another collector revision, or
+    collected with other planner settings (``planner_json``)."""
     seeds, fams, _ = _committed(path)
-    rev = _file_revision(path)
+    rev, planner = _provenance(path)
     if seeds and rev != COLLECTOR_REVISION:
         raise ValueError(
             f"{path} was collected by collector revision {rev}, this is revision {COLLECTOR_REVISION} "
@@ -329,6 +332,11 @@ def _resume_point(path: Path, seed: int, families: tuple[str, ...]) -> int:
                 f"{path} holds episodes of another collection (episode {e}: seed {s}, family {fam}); "
                 f"resume it with the seed and --families it was started with, or write to a new --out"
             )
+    if seeds and planner is not None and planner != planner_json:
+        raise ValueError(
+            f"{path} was collected with other planner settings ({planner}); resume it with the same "
+            f"--planner, or write to a new --out"
+        )
     return len(seeds)
 
 
@@ -414,16 +422,8 @@ def collect(
     fams = _check_families(families)
     config = config or CollectConfig()
     path = Path(out_path)
-    start = _resume_point(path, seed, fams)
     planner_json = json.dumps(dataclasses.asdict(config.planner), sort_keys=True)
-    if start > 0:
-        with h5py.File(path, "r") as f:
-            written = f.attrs.get("planner_config")
-        if written is not None and str(written) != planner_json:
-            raise ValueError(
-                f"{path} was collected with other planner settings ({written}); resume it with the same "
-                f"--planner, or write to a new --out"
-            )
+    start = _resume_point(path, seed, fams, planner_json)
     t0 = time.perf_counter()
     new_pairs = new_eps = 0
     with SafetyDatasetWriter(path) as writer:
