@@ -7,7 +7,7 @@ import numpy as np
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
 from safemimic.exploration.explorer import sample_around
 from safemimic.world.action import Action
-from safemimic.world.robot.interface import JointState
+from safemimic.world.robot.interface import ActionOutcome, JointState
 from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
 
 
@@ -301,3 +301,76 @@ class _NoLettingGo(ToyRisk):
         out = super().risks(obs, actions)
         out[np.asarray(actions)[:, 9] > 0, 5] = 0.9
         return out
+
+
+class _WristRobot(ToyRobot):
+    """A toy whose wrist joint follows the tool's height while it holds the grasp planned with the
+    identity orientation, and goes the other way for its half-turn twin; the wrist ends at 0.1."""
+
+    def solve_ee(self, pose, *args, **kwargs):  # type: ignore[no-untyped-def]
+        sol = super().solve_ee(pose, *args, **kwargs)
+        sol.q[1] = 0.0 if np.allclose(np.abs(pose[3:]), [1.0, 0.0, 0.0, 0.0]) else 1.0  # which twin
+        return sol
+
+    @property
+    def twin(self) -> bool:
+        return bool(self.joints[1] > 0.5)
+
+    def joint_state(self) -> JointState:
+        wrist = -self.pos[2] if self.twin else self.pos[2]
+        return JointState(("wrist",), np.array([wrist]), np.zeros(1), limits=np.array([[-1.0, 0.1]]))
+
+
+def test_an_approach_into_a_joint_limit_ends_the_mode_and_its_twin_is_tried() -> None:
+    """The grasp's approach steps have the sensed-failure reflex: the wrist driven to its limit ends
+    that attempt (unwound), and the same grasp turned half a turn, which turns the wrist the other
+    way, is tried before the next mode."""
+    robot = _WristRobot()
+    goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0})
+    seg = SegmentGoal("grasp", "grasping", target_body=7, human_approach=np.array([0.0, 0.0, 1.0]))
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(), trace=trace)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    res = ex.run([seg])
+    attempts = trace.of_type("grasp_mode")
+    assert res.success and robot.held_mode == 0 and robot.twin
+    assert "sensed failing (wrist" in attempts[0]["result"]
+    assert attempts[1].get("twin_retry") and attempts[1]["mode"] == 0 and attempts[1]["result"] == "holding"
+    assert max(abs(e["ee"][2]) for e in trace.of_type("execute") if e["ee"]) < 0.23  # never past the limit
+
+
+class _ParkingRobot(ToyRobot):
+    """A toy that reaches grasps only up to x = 0.56 from where its base stands, and whose base is
+    blocked (tracking error 5 cm) when moved straight forward."""
+
+    def solve_ee(self, pose, *args, **kwargs):  # type: ignore[no-untyped-def]
+        return super().solve_ee(pose, *args, **kwargs) if pose[0] <= 0.56 else None
+
+    def act(self, action: Action) -> ActionOutcome:
+        out = super().act(action)
+        twist = action.base_twist
+        if action.moves_base and twist[0] > 0 and abs(twist[1]) < 1e-9:
+            return dataclasses.replace(out, tracking_error=0.05)
+        return out
+
+
+def test_a_blocked_base_repositioning_gives_way_to_the_next_offset() -> None:
+    """A grasp out of the arm's reach: the nearest base offset that reaches it is blocked (sensed), so it
+    is undone and the next offset that reaches the grasp is taken; with ``grasp_base_tries=1`` the mode
+    is given up instead."""
+    from safemimic.exploration.grasp_modes import GraspCandidate
+
+    for tries, ok in ((3, True), (1, False)):
+        robot = _ParkingRobot()
+        trace = Trace()
+        ex = Explorer(robot, ToyRisk(robot), None, ExplorationConfig(grasp_base_tries=tries), trace=trace)  # type: ignore[arg-type]
+        g = GraspCandidate(np.array([0.65, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), 1.0)
+        assert ex._execute_grasp(g, 0) is ok
+        ev = trace.of_type("grasp_mode")[0]
+        undone = [e for e in trace.of_type("execute") if e["inverse"]]
+        assert len(undone) == 1 and undone[0]["action"][6] == -0.1  # the blocked forward move, undone
+        if ok:
+            assert ev["base_move"] == [0.1, -0.1, 0.0] and ev["base_moves_refused"] == 1
+            assert ev["result"] == "holding"
+        else:
+            assert "sensed failing (motion blocked" in ev["result"]

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any, TypeVar
 
-from safemimic.evaluation.risk_loader import CALIBRATIONS
+from safemimic.evaluation.risk_loader import CALIBRATIONS, CAPPED_ODDS
 
 T = TypeVar("T")
 
@@ -22,8 +22,17 @@ def add_safety_arguments(parser: argparse.ArgumentParser, calibration: str = "ra
         "--sqf-calibration",
         default=calibration,
         choices=list(CALIBRATIONS),
-        help=f"raw: class-weighted probabilities (conservative); prior: class-weight prior shift undone "
+        help=f"raw: class-weighted probabilities (conservative); prior: class-weight prior shift undone; "
+        f"capped: read as if each mode's class-weight odds ratio were capped at --sqf-odds-cap "
         f"(default here: {calibration})",
+    )
+    parser.add_argument(
+        "--sqf-odds-cap",
+        type=float,
+        default=CAPPED_ODDS,
+        metavar="R",
+        help=f"the odds ratio (>= 1) --sqf-calibration capped reads every mode at, at most "
+        f"(default {CAPPED_ODDS:g})",
     )
 
 

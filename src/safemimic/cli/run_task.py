@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from safemimic.evaluation.binding import prepare_trial
     from safemimic.evaluation.il import ILCheckpointError
     from safemimic.evaluation.methods import METHODS, run_method
-    from safemimic.evaluation.risk_loader import load_risk
+    from safemimic.evaluation.risk_loader import CAPPED_ODDS, load_risk
     from safemimic.exploration.trace import Trace
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.tasks.registry import variant_error
@@ -48,8 +48,12 @@ def run(args: argparse.Namespace) -> int:
     risk = None
     if args.method in ("safemimic", "direct_sqf", "il_all_safe", "il_successful"):
         try:
-            risk = load_risk(args.ckpt, calibration=args.sqf_calibration)
-        except CheckpointError as exc:
+            risk = load_risk(
+                args.ckpt,
+                calibration=args.sqf_calibration,
+                cap=getattr(args, "sqf_odds_cap", CAPPED_ODDS),
+            )
+        except (CheckpointError, ValueError) as exc:
             print(f"safemimic run: {exc}", file=sys.stderr)
             return 2
     trial = prepare_trial(args.task, args.seed, style=args.style, layout=args.layout)

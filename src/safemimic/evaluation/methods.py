@@ -13,7 +13,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -84,6 +84,8 @@ class DirectExecutor(Explorer):
 
     def __init__(self, *args: Any, monitor: HumanMonitor, use_sqf: bool, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
+        # The plan as parsed: no sensed-failure reflex in the grasp's steps either (the human resets).
+        self.config = replace(self.config, sensed_failure_reflex=False)
         self.monitor = monitor
         self.use_sqf = use_sqf
         self.interventions = 0

@@ -14,14 +14,19 @@ def default_checkpoint_path() -> Path:
     return Path(str(resources.files("safemimic.safety").joinpath("checkpoints", DEFAULT_CHECKPOINT)))
 
 
-CALIBRATIONS = ("raw", "prior")  # how the SQF's outputs are read (see load_risk)
+CALIBRATIONS = ("raw", "prior", "capped")  # how the SQF's outputs are read (see load_risk)
+CAPPED_ODDS = 5.0  # the odds ratio ``capped`` reads every mode at, at most (see safety/calibration.py)
 
 
-def load_risk(path: str | Path | None = None, threads: int = 2, calibration: str = "raw") -> Any:
+def load_risk(
+    path: str | Path | None = None, threads: int = 2, calibration: str = "raw", cap: float = CAPPED_ODDS
+) -> Any:
     """A ``SafetyEnsemble`` (``.risks(obs, actions) -> (m, K)``) from ``path`` or the default checkpoint.
 
-    ``calibration``: ``raw`` (the class-weighted network's probabilities: conservative) or ``prior``
-    (the class weighting's prior shift undone, see ``safety/calibration.py``).
+    ``calibration``: ``raw`` (the class-weighted network's probabilities: conservative), ``prior``
+    (the class weighting's prior shift undone) or ``capped`` (read as if each mode had been trained with
+    its odds ratio capped at ``cap``: the rare modes' extreme weights undone, the others raw); see
+    ``safety/calibration.py``.
 
     Raises ``CheckpointError`` (from ``safemimic.safety.checkpoint``) with what to do when missing/corrupt.
     """
@@ -37,7 +42,9 @@ def load_risk(path: str | Path | None = None, threads: int = 2, calibration: str
             "`safemimic train-sqf --data data.h5 --out sqf.pt`, and pass --ckpt sqf.pt"
         )
     if calibration not in CALIBRATIONS:
-        raise ValueError(f"calibration must be 'raw' or 'prior', got {calibration!r}")
+        raise ValueError(f"calibration must be one of {', '.join(CALIBRATIONS)}, got {calibration!r}")
+    if not cap >= 1.0:
+        raise ValueError(f"the odds cap must be >= 1 (--sqf-odds-cap on the command line), got {cap!r}")
     ckpt = load_checkpoint(p)
     if calibration == "raw":
         return ckpt.ensemble
@@ -46,6 +53,6 @@ def load_risk(path: str | Path | None = None, threads: int = 2, calibration: str
     weights = ckpt.metadata.get("class_weights")
     if weights is None:
         raise CheckpointError(
-            f"{p} stores no class weights: it cannot be prior-corrected; use calibration='raw'"
+            f"{p} stores no class weights: it cannot be recalibrated; use calibration='raw'"
         )
-    return PriorCorrected(ckpt.ensemble, weights)
+    return PriorCorrected(ckpt.ensemble, weights, cap=1.0 if calibration == "prior" else cap)

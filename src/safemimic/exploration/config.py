@@ -77,7 +77,11 @@ class ExplorationConfig:
     # to within ``sensed_joint_margin`` of its range end (the encoders and the model's joint ranges) --
     # is undone at once and the next candidate tried. Without it one collision the SQF missed left the
     # robot pressed against the furniture for the rest of the segment (shelving: 36 base-collision
-    # actions against the counter).
+    # actions against the counter). The grasp's own steps (base repositioning, rise, descent, approach,
+    # straight-line transit) and the drive's hand lift/lower and the late release have the reflex too:
+    # a grasp step sensed failing ends that grasp mode (unwound, next mode), a lift/lower/release is
+    # undone and counts as not done. Before, shelving's top-down approach kept descending with the wrist
+    # in its limit (4 joint-limit actions, then 14 more unwinding the pick from there).
     sensed_failure_reflex: bool = True
     # The reflex remembers what it undid (not in the paper): a candidate within ``sensed_action_tolerance``
     # (norm of the (10,) action difference) of one whose execution was sensed failing, from a state within
@@ -95,6 +99,10 @@ class ExplorationConfig:
     # simulator's joint-limit detector (a real robot's soft limit would be set there too)
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
+    # A base repositioning predicted unsafe or sensed blocked gives way to the next offset that reaches the
+    # grasp, up to this many repositionings per grasp (ours: the first offset that reached the faucet in
+    # fill_pot ran the base into the counter, and the mode was given up).
+    grasp_base_tries: int = 3
     grasp_base_offsets: tuple[tuple[float, float], ...] = tuple(
         sorted(
             ((0.1 * i, 0.1 * j) for i in range(-3, 4) for j in range(-3, 4) if (i, j) != (0, 0)),

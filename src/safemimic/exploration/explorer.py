@@ -226,6 +226,9 @@ class Explorer:
         # (grasp epoch, state (6,), action (10,)) of every explored action the reflex undid
         self._sensed: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._grasp_epoch = 0  # grasp attempts so far: a remembered failure holds for one grasp only
+        self._sensed_kind = ""  # what the last sensed failure was: "joint_limit", "blocked", "force_torque"
+        self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _next_grasp
+        self._reach_offset = 0  # set by _reach_grasp: where the next base offset search begins
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(self, kind: str, action: Action | None, inverse: bool, q_safe: float | None) -> None:
@@ -289,6 +292,7 @@ class Explorer:
         state before the action, so a posture that starts there is not undone forever). Never the
         simulator's failure detectors."""
         c = self.config
+        self._sensed_kind = ""
         if not c.sensed_failure_reflex:
             return ""
         if before is not None and before.limits is not None:
@@ -302,13 +306,16 @@ class Explorer:
                     near = (gap_after < c.sensed_joint_margin) & (gap_after < gap_before - 1e-3)
                 if near.any():
                     k = int(np.argmax(near))
+                    self._sensed_kind = "joint_limit"
                     return f"{after.names[k]} {gap_after[k]:.3f} from its limit"
         track = float(getattr(out, "tracking_error", 0.0))
         ik = float(getattr(out, "ik_error", 0.0))
         if track > ik + c.blocked_tolerance:
+            self._sensed_kind = "blocked"
             return f"motion blocked: tracking error {track:.3f} m (IK residual {ik:.3f} m)"
         ft_bin = getattr(self.robot.observe(), "ft_bin", 0)
         if int(ft_bin) >= c.sensed_ft_bin:
+            self._sensed_kind = "force_torque"
             return f"wrist wrench in F/T bin {int(ft_bin)}"
         return ""
 
@@ -453,13 +460,29 @@ class Explorer:
 
     def _traced_step(self, a: Action, event: str, **fields: Any) -> bool:
         """Execute the single action ``a`` (not counted as explored) unless the SQF predicts it unsafe;
-        a trace ``event`` with ``fields``, the per-mode risks, Q_safe and whether it was executed."""
+        a trace ``event`` with ``fields``, the per-mode risks, Q_safe and whether it was executed. An
+        executed step the sensed-failure reflex flags is undone at once (``sensed`` in the event) and
+        counts as not done."""
         risks, risk = self._action_risk(a)
         ok = risk <= self.config.epsilon
-        self.trace.add(event, segment=self._segment, **fields, risks=risks.tolist(), q_safe=risk, executed=ok)
+        ev = self.trace.add(
+            event, segment=self._segment, **fields, risks=risks.tolist(), q_safe=risk, executed=ok
+        )
         if ok:
-            self._do_action(a, risk, count=False)
+            sensed = self._reflexive(a, risk)
+            if sensed:
+                ev["sensed"] = sensed
+                self._undo_last(count=False)
+                return False
         return ok
+
+    def _reflexive(self, a: Action, risk: float) -> str:
+        """Execute ``a`` (not counted as explored) and return what the robot's own sensors say went wrong
+        in it ("" if nothing; see :meth:`_sensed_failure`). The caller decides how to undo it."""
+        reads = getattr(self.robot, "joint_state", None)  # a stub robot may have no encoders
+        before = reads() if self.config.sensed_failure_reflex and reads is not None else None
+        out = self._do_action(a, risk, count=False)
+        return self._sensed_failure(out, before)
 
     # -- grasping -------------------------------------------------------------------------------------
     def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
@@ -516,7 +539,7 @@ class Explorer:
         return [(c.transit_distance, 0.0), (c.transit_distance, c.transit_lift), (c.pregrasp_distance, 0.0)]
 
     def _reach_grasp(
-        self, g: GraspCandidate
+        self, g: GraspCandidate, twins: bool = True, first_offset: int = 0
     ) -> tuple[Any, np.ndarray | None, np.ndarray, tuple[float, float]]:
         """IK for the transit posture of ``g``, moving the base a little if the arm alone cannot reach it.
 
@@ -524,7 +547,10 @@ class Explorer:
         frame after that base motion, the transit (distance back along the approach, lift) it reaches).
         Transits are tried in :meth:`_transits` order, first in the IK branch of a grasp posture that
         keeps ``grasp_joint_margin`` (``plan_from_grasp_posture``); base offsets nearest first (mobile
-        manipulation: the robot steps back or sideways to fit a grasp mode, as a person would)."""
+        manipulation: the robot steps back or sideways to fit a grasp mode, as a person would). With
+        ``twins=False`` only ``g.pose`` itself is planned, not its half-turn twin; ``first_offset`` > 0
+        skips standing where it is and the base offsets before that index (``_reach_offset`` is set to
+        the index after the one returned, to go on from there)."""
         c = self.config
 
         def solve(
@@ -573,7 +599,7 @@ class Explorer:
             # (with ``plan_from_grasp_posture``) one planned in its grasp posture's branch before one
             # planned alone, then a twin with a clear sweep before a blocked one.
             found = []
-            for p in (pose, flipped(pose)):
+            for p in (pose, flipped(pose)) if twins else (pose,):
                 sol, transit, blocked, in_branch = solve(GraspCandidate(p, g.score), seeds, transits, check)
                 if sol is not None:
                     found.append(
@@ -585,15 +611,18 @@ class Explorer:
             return sol, p, transit
 
         q_now = self.robot.joint_command
-        sol, pose, transit = best(g.pose, 12, self._transits(), check=True)
-        if sol is not None:
-            return sol, None, pose, transit
-        for off in c.grasp_base_offsets:
-            dx, dy = off
+        self._reach_offset = len(c.grasp_base_offsets)
+        if first_offset == 0:
+            sol, pose, transit = best(g.pose, 12, self._transits(), check=True)
+            if sol is not None:
+                return sol, None, pose, transit
+        for k in range(max(first_offset - 1, 0), len(c.grasp_base_offsets)):
+            dx, dy = c.grasp_base_offsets[k]
             moved = g.pose.copy()
             moved[:2] = moved[:2] - np.array([dx, dy])  # the grasp seen from the shifted base (no yaw)
             sol, pose, transit = best(moved, 4, self._transits()[::2])  # fewer IK solves per offset
             if sol is not None:
+                self._reach_offset = k + 2
                 return sol, np.array([dx, dy, 0.0]), pose, transit
         return None, None, g.pose, (0.0, 0.0)
 
@@ -673,21 +702,29 @@ class Explorer:
 
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
-        _, risk = self._action_risk(a)
+        self._sensed_kind = ""
+        risks, risk = self._action_risk(a)
         if risk > self.config.epsilon:
             ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
+            ev["risks"] = risks.tolist()  # per mode, of the step predicted unsafe
             return False
-        self._do_action(a, risk, count=False)
+        sensed = self._reflexive(a, risk)
+        if sensed:
+            ev["result"] = f"{what} sensed failing ({sensed})"  # the caller unwinds it with the rest
+            return False
         return True
 
-    def _execute_grasp(self, g: GraspCandidate, mode: int) -> bool:
+    def _execute_grasp(self, g: GraspCandidate, mode: int, twins: bool = True) -> bool:
         """Transit to a pose clear of the object (a joint move whose sweep is checked against the cloud;
         if blocked, an SQF-checked rise first, then the joint move or, still blocked, a straight-line
         end-effector path), then SQF-checked end-effector actions down the lift and along the approach,
         then close the gripper. False if unreachable, blocked or predicted unsafe (the reason in the
         trace event's ``result``, the transit kind in ``transit``); the caller unwinds what was
-        executed."""
+        executed. If the descent or approach drove a joint into its limit (sensed), ``_twin_retry`` is
+        set to the grasp's half-turn twin, which turns the wrist the other way (not with ``twins=False``,
+        which plans ``g.pose`` only)."""
         self._grasp_epoch += 1
+        self._twin_retry = None
         ev = self.trace.add(
             "grasp_mode",
             segment=self._segment,
@@ -696,23 +733,48 @@ class Explorer:
             approach=g.approach.tolist(),
             result="",
         )
+        if not twins:
+            ev["twin_retry"] = True
         obs = self.robot.observe()
         if obs.gripper_opening < self.config.released_opening:
             self._do_action(Action.open_gripper(), count=False)
-        sol, base_move, pose, (dist, lift) = self._reach_grasp(g)
+        sol, base_move, pose, (dist, lift) = self._reach_grasp(g, twins)
         if sol is None:
             ev["result"] = "unreachable"
             return False
-        if base_move is not None:
-            if not self._checked(Action.base(*base_move), "base repositioning", ev):
+        refused = 0
+        while base_move is not None:
+            if self._checked(Action.base(*base_move), "base repositioning", ev):
+                ev["base_move"] = base_move.tolist()
+                ev.pop("risks", None)
+                if refused:
+                    ev["base_moves_refused"] = refused
+                break
+            # predicted unsafe or sensed blocked: the next base offset that reaches the grasp, if any
+            if self._sensed_kind:
+                self._undo_last(count=False)
+            refused += 1
+            if refused >= self.config.grasp_base_tries:
                 return False
-            ev["base_move"] = base_move.tolist()
+            sol, base_move, pose, (dist, lift) = self._reach_grasp(g, twins, self._reach_offset)
+            if sol is None:
+                ev["result"] += f"; no other base offset reaches it ({refused} refused)"
+                return False
+        ev["result"] = ""
+        twin = GraspCandidate(flipped(g.pose) if np.allclose(pose[3:], g.pose[3:]) else g.pose, g.score)
         g = GraspCandidate(pose, g.score)
         if self._transit_blocked(sol.q):
             rise = Action.ee(np.array([0.0, 0.0, self.config.transit_clear_lift]))
             if not self._checked(rise, "rise before the transit", ev):
-                return False
-            if self._transit_blocked(sol.q):
+                # no rise: the straight line in the tool's pose space from here, if its sweep is clear
+                if self._sensed_kind:
+                    return False
+                why = ev["result"]
+                if not self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
+                    ev["result"] = f"{why}; {ev['result']}"
+                    return False
+                ev["result"] = ""
+            elif self._transit_blocked(sol.q):
                 # A joint path that turns the wrist dips the hand (up to 25 cm, boxing): go in a
                 # straight line in the tool's pose space instead, as SQF-checked actions.
                 if not self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
@@ -724,11 +786,14 @@ class Explorer:
         else:
             self._do_joints(sol.q)
             ev["transit"] = "joint"
-        if lift > 0 and not self._checked(Action.ee(np.array([0.0, 0.0, -lift])), "descent", ev):
-            return False
+        steps = [Action.ee(np.array([0.0, 0.0, -lift]))] if lift > 0 else []
         n = max(1, int(np.ceil(dist / self.config.approach_step - 1e-9)))
-        for k in range(n):
-            if not self._checked(Action.ee(g.approach * (dist / n)), f"approach step {k + 1}/{n}", ev):
+        steps += [Action.ee(g.approach * (dist / n))] * n
+        for k, a in enumerate(steps):
+            what = "descent" if lift > 0 and k == 0 else f"approach step {k + 1 - (lift > 0)}/{n}"
+            if not self._checked(a, what, ev):
+                if twins and self._sensed_kind == "joint_limit":
+                    self._twin_retry = twin
                 return False
         out = self._do_action(Action.close_gripper(), count=False)
         ok = bool(getattr(out, "holding", False))
@@ -755,6 +820,11 @@ class Explorer:
             if self._execute_grasp(g, mode):
                 return True
             self._unwind(ctx.mark)
+            twin = self._twin_retry
+            if twin is not None:  # the wrist ran into its limit: the same grasp turned half a turn
+                if self._execute_grasp(twin, mode, twins=False):
+                    return True
+                self._unwind(ctx.mark)
         return False
 
     # -- the run --------------------------------------------------------------------------------------

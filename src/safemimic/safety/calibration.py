@@ -5,6 +5,12 @@ Training with class weights (w_neg, w_pos) per mode multiplies the odds the netw
 ``PriorCorrected`` divides the odds back: p = p' / (p' + r (1 - p')) with r = w_pos / w_neg. The weighted
 model stays the better ranker (its AUROC is unchanged by this monotone map); the correction only moves
 the operating point at epsilon = 0.7 back to the data's base rates.
+
+``cap``: read the network as if it had been trained with each mode's odds ratio capped at ``cap``
+(inverse-frequency weights are often capped for rare classes): the odds are divided by
+``r / min(r, cap)``, so a mode weighted less than ``cap`` keeps its raw output and a rare one (grasp loss
+and object drop, r ~ 50 in the shipped checkpoint) is read at ``cap`` instead. ``cap=1`` is the full
+prior correction, ``cap=inf`` the raw output.
 """
 
 from __future__ import annotations
@@ -25,12 +31,18 @@ def correct(p: np.ndarray, ratio: np.ndarray) -> np.ndarray:
 class PriorCorrected:
     """Wraps a ``SafetyEnsemble``: ``risks(obs, actions) -> (m, K)`` with the class-weight shift undone."""
 
-    def __init__(self, ensemble: Any, class_weights: Any) -> None:
+    def __init__(self, ensemble: Any, class_weights: Any, cap: float = 1.0) -> None:
         w = np.asarray(class_weights, dtype=np.float64)  # (K, 2): weight of the safe, unsafe class
         if w.ndim != 2 or w.shape[1] != 2 or np.any(w <= 0):
             raise ValueError(f"class_weights must be (K, 2) positive weights, got {w!r}")
+        if not cap >= 1.0:
+            raise ValueError(
+                f"the odds cap must be >= 1 (1: full prior correction, inf: raw; --sqf-odds-cap on the "
+                f"command line), got {cap!r}"
+            )
         self.ensemble = ensemble
-        self.ratio = w[:, 1] / w[:, 0]  # (K,)
+        trained = w[:, 1] / w[:, 0]  # (K,) the odds ratio each mode was trained with
+        self.ratio = trained / np.minimum(trained, cap)  # (K,) what is divided out
 
     def risks(self, obs: Observation, actions: np.ndarray) -> np.ndarray:
         return correct(self.ensemble.risks(obs, actions), self.ratio)
