@@ -151,3 +151,44 @@ def test_pooled_files_of_one_episode_each_train_without_a_heldout_split(tmp_path
     cfg = TrainConfig(epochs=1, batch_size=8, heldout_fraction=0.01)  # neither file holds a held-out episode
     done = train_from_file([a, b], tmp_path / "x.pt", cfg, tiny_config(), progress=False)
     assert done.heldout_pairs == 0 and done.train_pairs == 8
+
+
+def test_fine_tuning_some_modes_keeps_the_other_networks(tmp_path: Path) -> None:
+    """``modes``: only the named networks move; the others keep their weights and the class weights they
+    were trained with (the prior correction reads them); without an initial ensemble it is refused."""
+    from safemimic.safety.checkpoint import load_checkpoint
+    from safemimic.safety.dataset import SafetyDatasetError, failure_mode_names
+    from safemimic.safety.train import train_from_file
+
+    a = write_synthetic(tmp_path / "a.h5", range(0, 6), pairs=4)
+    b = write_synthetic(tmp_path / "b.h5", range(200, 206), pairs=4)
+    cfg = TrainConfig(epochs=1, batch_size=8, heldout_fraction=0.3)
+    train_from_file(a, tmp_path / "a.pt", cfg, tiny_config(), progress=False)
+    modes = ("force_torque", "grasp_loss")
+    tuned = train_from_file(
+        b,
+        tmp_path / "t.pt",
+        TrainConfig(epochs=1, batch_size=8, lr=1e-2, modes=modes),
+        progress=False,
+        init=tmp_path / "a.pt",
+    )
+    start, end = load_checkpoint(tmp_path / "a.pt"), load_checkpoint(tuned.checkpoint)
+    names = failure_mode_names()
+    for i, name in enumerate(names):
+        moved = any(
+            not torch.equal(p, q)
+            for p, q in zip(
+                start.ensemble.heads[i].parameters(), end.ensemble.heads[i].parameters(), strict=True
+            )
+        )
+        assert moved == (name in modes), name
+        w0, w1 = np.asarray(start.metadata["class_weights"][i]), np.asarray(end.metadata["class_weights"][i])
+        if name not in modes:
+            np.testing.assert_allclose(w1, w0)
+    assert all(p.requires_grad for p in end.ensemble.parameters())
+    with pytest.raises(SafetyDatasetError, match="give --init"):
+        train_from_file(
+            b, tmp_path / "x.pt", TrainConfig(epochs=1, modes=modes), tiny_config(), progress=False
+        )
+    with pytest.raises(ValueError, match="unknown failure modes"):
+        TrainConfig(modes=("collision",))

@@ -36,6 +36,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="CKPT",
         help="fine-tune this checkpoint instead of training a new ensemble (keeps its architecture)",
     )
+    parser.add_argument(
+        "--modes",
+        nargs="+",
+        default=None,
+        metavar="MODE",
+        help="with --init: train only these failure modes' networks (e.g. force_torque grasp_loss), "
+        "keep the others",
+    )
     parser.add_argument("--out", required=True, type=Path, help="checkpoint file to write (.pt)")
     parser.add_argument(
         "--epochs", type=int, default=d.epochs, help=f"passes over the data (default {d.epochs})"
@@ -104,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
             heldout_fraction=args.heldout_fraction,
             split_seed=args.split_seed,
             seed=args.seed,
+            modes=tuple(args.modes or ()),
         )
         model_config = dataclass_overrides(SafetyModelConfig, args.model_config, "--model-config")
         if args.init is not None and args.model_config and json.loads(args.model_config):

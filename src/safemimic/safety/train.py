@@ -21,7 +21,14 @@ import torch
 from torch.nn import functional as F
 from tqdm import tqdm
 
-from safemimic.safety.dataset import SafetyBatch, SafetyDataset, SafetyDatasetError, Split, read_episode_seeds
+from safemimic.safety.dataset import (
+    SafetyBatch,
+    SafetyDataset,
+    SafetyDatasetError,
+    Split,
+    failure_mode_names,
+    read_episode_seeds,
+)
 from safemimic.safety.metrics import SQF_THRESHOLD, ModeMetrics, ensemble_metrics, metrics_table
 from safemimic.safety.model import PointGrouping, SafetyEnsemble, SafetyModelConfig, group_points
 
@@ -54,8 +61,16 @@ class TrainConfig:
     keep_best: bool = False
     split_seed: int = 0
     seed: int = 0  # initialisation, batch order and jitter
+    # Train only these failure modes' networks (FailureMode slugs), the others are kept as they are:
+    # fine-tuning (needs an initial ensemble) one mode's network on data aimed at it, without moving
+    # the others (the K networks share no parameter). Empty: all (not in the paper).
+    modes: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        known = failure_mode_names()
+        unknown = [m for m in self.modes if m not in known]
+        if unknown:
+            raise ValueError(f"modes: unknown failure modes {unknown}; known: {', '.join(known)}")
         if not (self.lr > 0 and math.isfinite(self.lr)):
             raise ValueError(f"lr must be a positive number, got {self.lr}")
         if self.batch_size < 1:
@@ -189,9 +204,12 @@ def train_ensemble(
     progress: bool = True,
     device: str | torch.device = "cpu",
     init: SafetyEnsemble | None = None,
+    init_class_weights: np.ndarray | None = None,
 ) -> TrainResult:
     """Train a new :class:`SafetyEnsemble` on ``train`` (or go on training ``init``: fine-tuning);
-    deterministic given ``config.seed`` (on the same machine and thread count).
+    deterministic given ``config.seed`` (on the same machine and thread count). With ``config.modes``
+    only those networks are trained (``init`` needed); the others keep their weights, and their class
+    weights in the result are ``init_class_weights``' (K, 2) rows when given (what they were trained with).
 
     Args:
         train: training split.
@@ -221,9 +239,22 @@ def train_ensemble(
         raise ValueError(f"dataset has {train.labels.shape[1]} label columns, the ensemble {k} networks")
     rate = train.positive_rate()
     weights_np = class_weights(rate, cfg.class_weighting, cfg.max_class_weight_ratio)
+    names = failure_mode_names()
+    trained = np.array([not cfg.modes or names[i] in cfg.modes for i in range(k)])  # (K,)
+    if not trained.all():
+        if init is None:
+            raise ValueError(
+                "training only some modes' networks (modes) fine-tunes: give an initial ensemble"
+            )
+        for i in np.flatnonzero(~trained):
+            ensemble.heads[int(i)].requires_grad_(False)
+        if init_class_weights is not None:
+            weights_np[~trained] = np.asarray(init_class_weights, dtype=np.float64)[~trained]
     weights = torch.as_tensor(weights_np, dtype=torch.float32, device=ensemble.device)
+    sel = torch.as_tensor(np.flatnonzero(trained), device=ensemble.device)
     # fused: one kernel for all parameters (the K networks have ~40 tensors each); same maths as Adam.
-    opt = torch.optim.Adam(ensemble.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
+    params = [q for q in ensemble.parameters() if q.requires_grad]
+    opt = torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
 
     n = len(train)
     steps = math.ceil(n / cfg.batch_size)
@@ -243,7 +274,7 @@ def train_ensemble(
                 b = _prepare(train.batch(idx), ensemble, rng, cfg.jitter_std)
                 losses = _batch_losses(ensemble, b, weights)  # (K,)
                 opt.zero_grad(set_to_none=True)
-                losses.sum().backward()
+                losses[sel].sum().backward()
                 opt.step()
                 batch_losses = losses.detach().cpu().numpy()
                 sums += batch_losses * idx.shape[0]
@@ -263,6 +294,7 @@ def train_ensemble(
     if best is not None:
         ensemble.load_state_dict(best[1])
     ensemble.eval()
+    ensemble.requires_grad_(True)
     return TrainResult(
         ensemble=ensemble,
         train_losses=train_losses,
@@ -311,6 +343,9 @@ def train_from_file(
 
     cfg = config or TrainConfig()
     start: SafetyEnsemble | None = None
+    start_weights = None
+    if cfg.modes and init is None:
+        raise SafetyDatasetError("training only some modes' networks (--modes) fine-tunes: give --init CKPT")
     if init is not None:
         loaded = load_checkpoint(init)
         if model_config is not None and model_config != loaded.model_config:
@@ -319,6 +354,7 @@ def train_from_file(
                 "when fine-tuning: the initial checkpoint's architecture is kept"
             )
         start, model_config = loaded.ensemble, None
+        start_weights = loaded.metadata.get("class_weights")
     mcfg = model_config or (start.config if start is not None else SafetyModelConfig())
     say = log or (lambda _line: None)
     paths = [Path(data)] if isinstance(data, (str, Path)) else [Path(x) for x in data]
@@ -358,7 +394,7 @@ def train_from_file(
     say("positive rate per mode: " + " ".join(f"{r:.3f}" for r in train.positive_rate()))
 
     if start is not None:
-        say(f"fine-tuning {init}")
+        say(f"fine-tuning {init}" + (f", only {', '.join(cfg.modes)}" if cfg.modes else ""))
     result = train_ensemble(
         train,
         cfg,
@@ -367,6 +403,7 @@ def train_from_file(
         progress=progress,
         device=device,
         init=start,
+        init_class_weights=None if start_weights is None else np.asarray(start_weights),
     )
     for e, losses in enumerate(result.train_losses):
         line = f"epoch {e + 1:3d}  train loss {losses.sum():.4f}"
