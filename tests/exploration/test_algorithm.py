@@ -156,6 +156,23 @@ def test_reflex_undoes_a_motion_into_a_joint_limit() -> None:
     assert res.success and any(r.startswith("sensed failure: j 0.010 from its limit") for r in reasons)
 
 
+def test_a_joint_left_resting_at_its_limit_counts_as_sensed() -> None:
+    """A joint already in the reflex's zone: an action that leaves it there is undone (with
+    ``sensed_joint_rest``) and one that moves it out is taken; without it the robot goes on at the limit."""
+    seqs = np.zeros((2, 2, 10))
+    seqs[0, :, 1] = 0.05  # sideways twice: the joint (tool x) stays 0.01 from its end
+    seqs[1, 0, :2] = (-0.05, 0.05)  # sideways and back out of the zone, then sideways
+    seqs[1, 1, 1] = 0.05
+    for rest, x_end in ((True, 0.09), (False, 0.14)):
+        robot = _LimitedRobot(pos=np.array([0.14, 0.0, 0.0]))
+        goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[1] >= 0.09})
+        seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
+        cfg = ExplorationConfig(sensed_joint_rest=rest)
+        res = Explorer(robot, ToyRisk(robot), goal, cfg, trace=Trace()).run([seg])
+        assert res.success
+        np.testing.assert_allclose(robot.pos[0], x_end, atol=1e-9)
+
+
 class _BumpRobot(ToyRobot):
     """A toy that bumps into something unseen past x = 0.15: it gets there, and reports the tracking
     error of the bump (its undo is exact, as a real robot's commanded-pose inverse is)."""

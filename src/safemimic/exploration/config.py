@@ -97,6 +97,12 @@ class ExplorationConfig:
     sensed_ft_bin: int = 5  # F/T bin at or above which the wrench counts as a sensed failure
     sensed_joint_margin: float = 0.02  # rad (m for the torso lift) from a range end; the same zone as the
     # simulator's joint-limit detector (a real robot's soft limit would be set there too)
+    # A joint that ends an arm motion inside that zone without having moved out of it by more than 1 mm
+    # also counts (ours; not a gripper command or a drive, which cannot move it out): a posture resting
+    # in the zone (entered by an unchecked joint transit or an undo) made every later action a
+    # joint-limit event (erase_whiteboard, seed 102: 174 of them while wiping). False: only motion
+    # towards the range end counts.
+    sensed_joint_rest: bool = True
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
     # A base repositioning predicted unsafe or sensed blocked gives way to the next offset that reaches the

@@ -288,8 +288,9 @@ class Explorer:
     def _sensed_failure(self, out: Any, before: JointState | None = None) -> str:
         """What the robot's own sensors say went wrong in the action that gave ``out`` ("" if nothing,
         or if the reflex is off): a blocked motion, a wrench over the F/T limit, or a torso/arm joint
-        driven to within ``sensed_joint_margin`` of its range end (compared with ``before``, the joint
-        state before the action, so a posture that starts there is not undone forever). Never the
+        driven to within ``sensed_joint_margin`` of its range end, or (``sensed_joint_rest``) left there
+        by an arm motion that did not move it out by more than 1 mm (compared with ``before``, the joint
+        state before the action: an action moving a joint out of the zone is not undone). Never the
         simulator's failure detectors."""
         c = self.config
         self._sensed_kind = ""
@@ -302,8 +303,14 @@ class Explorer:
                 with np.errstate(invalid="ignore"):
                     gap_after = np.minimum(after.positions - lim[:, 0], lim[:, 1] - after.positions)
                     gap_before = np.minimum(before.positions - lim[:, 0], lim[:, 1] - before.positions)
-                    # moved towards the end by > 1 mm: controller sag at a resting posture is no motion
-                    near = (gap_after < c.sensed_joint_margin) & (gap_after < gap_before - 1e-3)
+                    # moved towards the end by > 1 mm (controller sag at a resting posture is no motion),
+                    # or (sensed_joint_rest) still there without having moved out by > 1 mm
+                    # (an arm motion only: a gripper command or a drive cannot move the arm out of it)
+                    towards = gap_after < gap_before - 1e-3
+                    act = getattr(out, "action", None)
+                    if c.sensed_joint_rest and act is not None and act.moves_arm:
+                        towards |= gap_after < gap_before + 1e-3
+                    near = (gap_after < c.sensed_joint_margin) & towards
                 if near.any():
                     k = int(np.argmax(near))
                     self._sensed_kind = "joint_limit"
