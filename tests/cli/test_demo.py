@@ -38,3 +38,21 @@ def test_run_rejects_bad_variants_with_one_line(capsys) -> None:  # type: ignore
         assert why in capsys.readouterr().err
     assert main(["run", "--task", "shelving", "--layout", "nolayout"]) == 2
     assert "unknown layout" in capsys.readouterr().err
+
+
+def test_a_bad_odds_cap_is_refused_before_anything_runs(capsys) -> None:  # type: ignore[no-untyped-def]
+    for verb in (["run", "--task", "boxing"], ["benchmark", "--tasks", "boxing", "--methods", "safemimic"]):
+        assert main([*verb, "--sqf-calibration", "capped", "--sqf-odds-cap", "0.5"]) == 2
+        assert "odds cap must be >= 1" in capsys.readouterr().err
+
+
+def test_load_risk_reads_the_shipped_checkpoint_capped() -> None:
+    import numpy as np
+
+    from safemimic.evaluation.risk_loader import load_risk
+    from safemimic.safety.calibration import PriorCorrected
+
+    risk = load_risk(calibration="capped", cap=5.0)
+    assert isinstance(risk, PriorCorrected)
+    assert np.all(risk.ratio >= 1.0) and risk.ratio.max() > 1.0  # the rare modes are read at the cap
+    np.testing.assert_allclose(load_risk(calibration="capped", cap=np.inf).ratio, 1.0)

@@ -391,3 +391,65 @@ def test_a_blocked_base_repositioning_gives_way_to_the_next_offset() -> None:
             assert ev["result"] == "holding"
         else:
             assert "sensed failing (motion blocked" in ev["result"]
+
+
+class _UnsafeParkRisk(ToyRisk):
+    """The toy's risks, and every base repositioning straight forward predicted unsafe."""
+
+    def risks(self, obs, actions):  # type: ignore[no-untyped-def]
+        out = super().risks(obs, actions)
+        for i, a in enumerate(actions):
+            if np.any(a[6:9]) and a[6] > 0 and abs(a[7]) < 1e-9:
+                out[i, 1] = 0.9
+        return out
+
+
+def test_a_base_repositioning_predicted_unsafe_is_not_executed_and_the_next_offset_is() -> None:
+    from safemimic.exploration.grasp_modes import GraspCandidate
+
+    robot = _ParkingRobot()
+    trace = Trace()
+    ex = Explorer(robot, _UnsafeParkRisk(robot), None, ExplorationConfig(), trace=trace)  # type: ignore[arg-type]
+    before = len(ex.stack)
+    assert ex._execute_grasp(GraspCandidate(np.array([0.65, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0]), 1.0), 0)
+    ev = trace.of_type("grasp_mode")[0]
+    assert ev["base_move"] == [0.1, -0.1, 0.0] and ev["base_moves_refused"] == 1 and "risks" not in ev
+    assert not [e for e in trace.of_type("execute") if e["inverse"]]  # nothing to undo: nothing was done
+    base_moves = [e for e in trace.of_type("execute") if e["action"] and any(e["action"][6:9])]
+    assert len(base_moves) == 1 and len(ex.stack) == before + len(trace.of_type("execute"))
+
+
+class _StiffLiftRobot(_LimitedRobot):
+    """A toy whose joint follows the tool's height (its end at 0.15) and reads the tool x otherwise."""
+
+    def joint_state(self) -> JointState:
+        return JointState(("j",), self.pos[2:3].copy(), np.zeros(1), limits=np.array([[-1.0, 0.15]]))
+
+
+def test_a_drive_lift_sensed_failing_is_undone_and_a_release_never_is() -> None:
+    """The drive's hand lift runs a joint into its limit: undone at once, the event says so and counts it
+    as not executed; the late release (a gripper command) is executed whatever the joints read."""
+    robot = _StiffLiftRobot(pos=np.array([0.0, 0.0, 0.14]))
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), None, ExplorationConfig(), trace=trace)  # type: ignore[arg-type]
+    assert not ex._hand_step(Action.ee([0.0, 0.0, 0.005]), "lift")
+    ev = trace.of_type("drive_hand")[0]
+    assert ev["executed"] is False and "from its limit" in ev["sensed"]
+    np.testing.assert_allclose(robot.pos[2], 0.14)
+    assert ex.stack == []
+    robot.gripper_closed = True
+    assert ex._traced_step(Action.open_gripper(), "release")
+    assert not robot.gripper_closed and len(ex.stack) == 1
+
+
+def test_the_rest_rule_reads_arm_motions_only() -> None:
+    """A joint resting in the zone: a gripper command or a drive from there is not a sensed failure (they
+    cannot move the arm out of it); an arm motion that leaves it there is."""
+    robot = _LimitedRobot(pos=np.array([0.14, 0.0, 0.0]))
+    ex = Explorer(robot, ToyRisk(robot), None, ExplorationConfig())  # type: ignore[arg-type]
+    for a, sensed in (
+        (Action.close_gripper(), False),
+        (Action.base(0.1, 0.0, 0.0), False),
+        (Action.ee([0.0, 0.05, 0.0]), True),
+    ):
+        assert bool(ex._reflexive(a, 0.0)) is sensed

@@ -44,3 +44,14 @@ def test_the_cap_undoes_only_the_weighting_above_it() -> None:
 def test_a_cap_below_one_is_refused() -> None:
     with pytest.raises(ValueError, match="odds cap must be >= 1"):
         PriorCorrected(_Fixed(np.zeros(1)), np.array([[1.0, 2.0]]), cap=0.5)
+
+
+def test_a_mode_weighted_below_one_is_corrected_fully_by_prior_and_kept_by_a_cap() -> None:
+    """A mode whose positives were the majority was trained with an odds ratio below 1: ``prior`` divides it
+    out (multiplies the odds back up), ``capped`` keeps it while it lies within [1 / cap, cap]."""
+    weights = np.array([[2.0, 1.0]])  # ratio 0.5
+    raw = np.array([0.4])
+    full = PriorCorrected(_Fixed(raw), weights).risks(None, np.zeros((1, 10)))
+    np.testing.assert_allclose(_odds(full[0]), _odds(raw) / 0.5)
+    kept = PriorCorrected(_Fixed(raw), weights, cap=5.0).risks(None, np.zeros((1, 10)))
+    np.testing.assert_allclose(kept[0], raw)

@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
 
     from safemimic.evaluation.benchmark import BenchmarkConfig, run_benchmark, write_outputs
     from safemimic.evaluation.methods import METHODS
-    from safemimic.evaluation.risk_loader import CAPPED_ODDS, load_risk
+    from safemimic.evaluation.risk_loader import load_risk
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.tasks.registry import TASKS
 
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         risk = load_risk(
             args.ckpt,
             calibration=args.sqf_calibration,
-            cap=getattr(args, "sqf_odds_cap", CAPPED_ODDS),
+            cap=args.sqf_odds_cap,
         )
     except (CheckpointError, ValueError) as exc:
         print(f"safemimic benchmark: {exc}", file=sys.stderr)

@@ -67,6 +67,7 @@ def run(args: argparse.Namespace) -> int:
         layout=None,
         ckpt=ckpt,
         sqf_calibration=args.sqf_calibration,
+        sqf_odds_cap=args.sqf_odds_cap,
         trace=args.out / "trace.json",
         rerun=args.out / "demo.rrd",
         json=False,

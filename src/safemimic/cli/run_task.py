@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
     from safemimic.evaluation.binding import prepare_trial
     from safemimic.evaluation.il import ILCheckpointError
     from safemimic.evaluation.methods import METHODS, run_method
-    from safemimic.evaluation.risk_loader import CAPPED_ODDS, load_risk
+    from safemimic.evaluation.risk_loader import load_risk
     from safemimic.exploration.trace import Trace
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.tasks.registry import variant_error
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
             risk = load_risk(
                 args.ckpt,
                 calibration=args.sqf_calibration,
-                cap=getattr(args, "sqf_odds_cap", CAPPED_ODDS),
+                cap=args.sqf_odds_cap,
             )
         except (CheckpointError, ValueError) as exc:
             print(f"safemimic run: {exc}", file=sys.stderr)

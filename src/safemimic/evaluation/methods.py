@@ -84,8 +84,11 @@ class DirectExecutor(Explorer):
 
     def __init__(self, *args: Any, monitor: HumanMonitor, use_sqf: bool, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        # The plan as parsed: no sensed-failure reflex in the grasp's steps either (the human resets).
-        self.config = replace(self.config, sensed_failure_reflex=False)
+        # The plan as parsed, the grasp's steps as they were before SafeMimic's recoveries: no
+        # sensed-failure reflex (the human resets), one base repositioning, no transit without the rise.
+        self.config = replace(
+            self.config, sensed_failure_reflex=False, grasp_base_tries=1, transit_without_rise=False
+        )
         self.monitor = monitor
         self.use_sqf = use_sqf
         self.interventions = 0

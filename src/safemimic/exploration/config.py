@@ -45,6 +45,10 @@ class ExplorationConfig:
     # was trained on
     cartesian_step: float = 0.08  # m
     cartesian_turn: float = 0.3  # rad
+    # A rise before a blocked joint transit that is predicted unsafe gives way to that straight-line
+    # transit from where the hand is (ours; before, the mode was given up; measured only together with
+    # the grasp steps' reflex, docs/exploration.md: in the runs traced it was tried and then filtered)
+    transit_without_rise: bool = True
     transit_posture_weight: float = 0.2  # IK preference for postures near the current one (short sweeps)
     # Fewer target points than this in the default view: the head pans over ``look_pans`` (rad) and the
     # views are merged for grasp detection (the human stood elsewhere, so the target may be off-camera).
@@ -105,9 +109,9 @@ class ExplorationConfig:
     sensed_joint_rest: bool = True
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
-    # A base repositioning predicted unsafe or sensed blocked gives way to the next offset that reaches the
-    # grasp, up to this many repositionings per grasp (ours: the first offset that reached the faucet in
-    # fill_pot ran the base into the counter, and the mode was given up).
+    # A base repositioning predicted unsafe or sensed failing (the reflex; undone) gives way to the next
+    # offset that reaches the grasp, up to this many repositionings per grasp (ours: the first offset that
+    # reached the faucet in fill_pot ran the base into the counter, and the mode was given up).
     grasp_base_tries: int = 3
     grasp_base_offsets: tuple[tuple[float, float], ...] = tuple(
         sorted(

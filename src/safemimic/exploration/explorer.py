@@ -468,17 +468,20 @@ class Explorer:
     def _traced_step(self, a: Action, event: str, **fields: Any) -> bool:
         """Execute the single action ``a`` (not counted as explored) unless the SQF predicts it unsafe;
         a trace ``event`` with ``fields``, the per-mode risks, Q_safe and whether it was executed. An
-        executed step the sensed-failure reflex flags is undone at once (``sensed`` in the event) and
-        counts as not done."""
+        executed motion the sensed-failure reflex flags is undone at once (``sensed`` in the event,
+        ``executed`` set back to False) and counts as not done; a gripper command (the late release) is
+        not read by the reflex: undoing a release would close the hand on the handle again."""
         risks, risk = self._action_risk(a)
         ok = risk <= self.config.epsilon
         ev = self.trace.add(
             event, segment=self._segment, **fields, risks=risks.tolist(), q_safe=risk, executed=ok
         )
-        if ok:
+        if ok and a.is_gripper:
+            self._do_action(a, risk, count=False)
+        elif ok:
             sensed = self._reflexive(a, risk)
             if sensed:
-                ev["sensed"] = sensed
+                ev["sensed"], ev["executed"] = sensed, False
                 self._undo_last(count=False)
                 return False
         return ok
@@ -555,9 +558,10 @@ class Explorer:
         Transits are tried in :meth:`_transits` order, first in the IK branch of a grasp posture that
         keeps ``grasp_joint_margin`` (``plan_from_grasp_posture``); base offsets nearest first (mobile
         manipulation: the robot steps back or sideways to fit a grasp mode, as a person would). With
-        ``twins=False`` only ``g.pose`` itself is planned, not its half-turn twin; ``first_offset`` > 0
-        skips standing where it is and the base offsets before that index (``_reach_offset`` is set to
-        the index after the one returned, to go on from there)."""
+        ``twins=False`` only ``g.pose`` itself is planned, not its half-turn twin. ``first_offset``
+        counts places to stand: 0 is where the robot is, k >= 1 is ``grasp_base_offsets[k - 1]``; the
+        search starts there, and ``_reach_offset`` is set to the place after the one returned (to go
+        on from there; past the end when nothing or the current place was returned)."""
         c = self.config
 
         def solve(
@@ -710,6 +714,7 @@ class Explorer:
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
         self._sensed_kind = ""
+        ev.pop("risks", None)
         risks, risk = self._action_risk(a)
         if risk > self.config.epsilon:
             ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
@@ -727,9 +732,13 @@ class Explorer:
         end-effector path), then SQF-checked end-effector actions down the lift and along the approach,
         then close the gripper. False if unreachable, blocked or predicted unsafe (the reason in the
         trace event's ``result``, the transit kind in ``transit``); the caller unwinds what was
-        executed. If the descent or approach drove a joint into its limit (sensed), ``_twin_retry`` is
-        set to the grasp's half-turn twin, which turns the wrist the other way (not with ``twins=False``,
-        which plans ``g.pose`` only)."""
+        executed. Any of these steps the sensed-failure reflex flags ends the attempt too. A base
+        repositioning predicted unsafe or sensed failing (undone) gives way to the next base offset that
+        reaches the grasp, up to ``grasp_base_tries`` repositionings; a rise predicted unsafe gives way to
+        the straight-line transit from where the hand is (``transit_without_rise``). If the descent or
+        approach drove a joint into its limit (sensed), ``_twin_retry`` is set to the grasp's half-turn
+        twin, which turns the wrist the other way (not with ``twins=False``, which plans ``g.pose``
+        only)."""
         self._grasp_epoch += 1
         self._twin_retry = None
         ev = self.trace.add(
@@ -753,14 +762,12 @@ class Explorer:
         while base_move is not None:
             if self._checked(Action.base(*base_move), "base repositioning", ev):
                 ev["base_move"] = base_move.tolist()
-                ev.pop("risks", None)
-                if refused:
-                    ev["base_moves_refused"] = refused
                 break
             # predicted unsafe or sensed blocked: the next base offset that reaches the grasp, if any
             if self._sensed_kind:
                 self._undo_last(count=False)
             refused += 1
+            ev["base_moves_refused"] = refused
             if refused >= self.config.grasp_base_tries:
                 return False
             sol, base_move, pose, (dist, lift) = self._reach_grasp(g, twins, self._reach_offset)
@@ -768,19 +775,21 @@ class Explorer:
                 ev["result"] += f"; no other base offset reaches it ({refused} refused)"
                 return False
         ev["result"] = ""
+        ev.pop("risks", None)
         twin = GraspCandidate(flipped(g.pose) if np.allclose(pose[3:], g.pose[3:]) else g.pose, g.score)
         g = GraspCandidate(pose, g.score)
         if self._transit_blocked(sol.q):
             rise = Action.ee(np.array([0.0, 0.0, self.config.transit_clear_lift]))
             if not self._checked(rise, "rise before the transit", ev):
                 # no rise: the straight line in the tool's pose space from here, if its sweep is clear
-                if self._sensed_kind:
+                if self._sensed_kind or not self.config.transit_without_rise:
                     return False
                 why = ev["result"]
                 if not self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
                     ev["result"] = f"{why}; {ev['result']}"
                     return False
                 ev["result"] = ""
+                ev.pop("risks", None)
             elif self._transit_blocked(sol.q):
                 # A joint path that turns the wrist dips the hand (up to 25 cm, boxing): go in a
                 # straight line in the tool's pose space instead, as SQF-checked actions.

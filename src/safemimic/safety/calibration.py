@@ -8,9 +8,9 @@ the operating point at epsilon = 0.7 back to the data's base rates.
 
 ``cap``: read the network as if it had been trained with each mode's odds ratio capped at ``cap``
 (inverse-frequency weights are often capped for rare classes): the odds are divided by
-``r / min(r, cap)``, so a mode weighted less than ``cap`` keeps its raw output and a rare one (grasp loss
-and object drop, r ~ 50 in the shipped checkpoint) is read at ``cap`` instead. ``cap=1`` is the full
-prior correction, ``cap=inf`` the raw output.
+``r / clip(r, 1 / cap, cap)``, so a mode weighted within ``[1 / cap, cap]`` keeps its raw output and a
+rare one (grasp loss and object drop, r ~ 50 in the shipped checkpoint) is read at ``cap`` instead.
+``cap=1`` is the full prior correction, ``cap=inf`` the raw output.
 """
 
 from __future__ import annotations
@@ -42,7 +42,9 @@ class PriorCorrected:
             )
         self.ensemble = ensemble
         trained = w[:, 1] / w[:, 0]  # (K,) the odds ratio each mode was trained with
-        self.ratio = trained / np.minimum(trained, cap)  # (K,) what is divided out
+        # (K,) what is divided out: all of it beyond [1/cap, cap] (a mode whose positives were the
+        # majority has a ratio below 1)
+        self.ratio = trained / np.clip(trained, 1.0 / cap, cap)
 
     def risks(self, obs: Observation, actions: np.ndarray) -> np.ndarray:
         return correct(self.ensemble.risks(obs, actions), self.ratio)

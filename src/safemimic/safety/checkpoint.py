@@ -202,7 +202,9 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     train_config: TrainConfig | None = None
     if isinstance(tc_dict, dict):
         try:
-            train_config = TrainConfig(**tc_dict)
+            # stored as plain lists: the config's tuple fields (``modes``) become tuples again
+            fields_: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in tc_dict.items()}
+            train_config = TrainConfig(**fields_)
         except (TypeError, ValueError):
             train_config = None  # written by another TrainConfig; the raw dict is still returned
     meta = payload.get("metadata") or {}

@@ -291,10 +291,10 @@ def train_ensemble(
                     best = (float(heldout_losses[epoch].sum()), copy.deepcopy(ensemble.state_dict()))
     finally:
         bar.close()
+        ensemble.requires_grad_(True)  # the kept networks were frozen for the optimizer only
     if best is not None:
         ensemble.load_state_dict(best[1])
     ensemble.eval()
-    ensemble.requires_grad_(True)
     return TrainResult(
         ensemble=ensemble,
         train_losses=train_losses,
@@ -344,7 +344,8 @@ def train_from_file(
     cfg = config or TrainConfig()
     start: SafetyEnsemble | None = None
     start_weights = None
-    if cfg.modes and init is None:
+    partial = bool(cfg.modes) and set(cfg.modes) != set(failure_mode_names())
+    if partial and init is None:
         raise SafetyDatasetError("training only some modes' networks (--modes) fine-tunes: give --init CKPT")
     if init is not None:
         loaded = load_checkpoint(init)
@@ -355,6 +356,11 @@ def train_from_file(
             )
         start, model_config = loaded.ensemble, None
         start_weights = loaded.metadata.get("class_weights")
+        if partial and start_weights is None:
+            raise SafetyDatasetError(
+                f"{init} stores no class weights, so the networks --modes keeps would lose theirs (the "
+                "calibrations read them); fine-tune all modes instead (leave --modes out)"
+            )
     mcfg = model_config or (start.config if start is not None else SafetyModelConfig())
     say = log or (lambda _line: None)
     paths = [Path(data)] if isinstance(data, (str, Path)) else [Path(x) for x in data]
