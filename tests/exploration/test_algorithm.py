@@ -446,7 +446,7 @@ def test_the_rest_rule_reads_arm_motions_only() -> None:
     """A joint resting in the zone: a gripper command or a drive from there is not a sensed failure (they
     cannot move the arm out of it); an arm motion that leaves it there is."""
     robot = _LimitedRobot(pos=np.array([0.14, 0.0, 0.0]))
-    ex = Explorer(robot, ToyRisk(robot), None, ExplorationConfig())  # type: ignore[arg-type]
+    ex = Explorer(robot, ToyRisk(robot), None, ExplorationConfig(sensed_joint_rest=True))  # type: ignore[arg-type]
     for a, sensed in (
         (Action.close_gripper(), False),
         (Action.base(0.1, 0.0, 0.0), False),

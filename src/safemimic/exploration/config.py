@@ -101,12 +101,14 @@ class ExplorationConfig:
     sensed_ft_bin: int = 5  # F/T bin at or above which the wrench counts as a sensed failure
     sensed_joint_margin: float = 0.02  # rad (m for the torso lift) from a range end; the same zone as the
     # simulator's joint-limit detector (a real robot's soft limit would be set there too)
-    # A joint that ends an arm motion inside that zone without having moved out of it by more than 1 mm
-    # also counts (ours; not a gripper command or a drive, which cannot move it out): a posture resting
-    # in the zone (entered by an unchecked joint transit or an undo) made every later action a
-    # joint-limit event (erase_whiteboard, seed 102: 174 of them while wiping). False: only motion
-    # towards the range end counts.
-    sensed_joint_rest: bool = True
+    # With ``sensed_joint_rest`` a joint that ends an arm motion inside that zone without having moved out
+    # of it by more than 1 mm also counts (ours; not a gripper command or a drive, which cannot move it
+    # out): a posture resting in the zone (entered by an unchecked joint transit or an undo) made every
+    # later action a joint-limit event (erase_whiteboard, seed 102, capped calibration: 174 of them while
+    # wiping). Off by default, measured: when no arm motion moves the joint out (the torso at its upper
+    # end, which the IK leaves there while the arm can reach), every action is undone and the undo is a
+    # joint-limit event too (erase_whiteboard seed 300: 12 -> 61 unsafe actions, runs/bench_full4).
+    sensed_joint_rest: bool = False
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
     # A base repositioning predicted unsafe or sensed failing (the reflex; undone) gives way to the next
