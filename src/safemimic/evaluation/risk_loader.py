@@ -43,8 +43,6 @@ def load_risk(
         )
     if calibration not in CALIBRATIONS:
         raise ValueError(f"calibration must be one of {', '.join(CALIBRATIONS)}, got {calibration!r}")
-    if calibration == "capped" and not cap >= 1.0:
-        raise ValueError(f"the odds cap must be >= 1 (--sqf-odds-cap on the command line), got {cap!r}")
     ckpt = load_checkpoint(p)
     if calibration == "raw":
         return ckpt.ensemble

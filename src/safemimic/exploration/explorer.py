@@ -714,7 +714,7 @@ class Explorer:
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
         self._sensed_kind = ""
-        ev.pop("risks", None)
+        ev.pop("risks", None)  # only the step predicted unsafe leaves its risks in the event
         risks, risk = self._action_risk(a)
         if risk > self.config.epsilon:
             ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
@@ -775,7 +775,6 @@ class Explorer:
                 ev["result"] += f"; no other base offset reaches it ({refused} refused)"
                 return False
         ev["result"] = ""
-        ev.pop("risks", None)
         twin = GraspCandidate(flipped(g.pose) if np.allclose(pose[3:], g.pose[3:]) else g.pose, g.score)
         g = GraspCandidate(pose, g.score)
         if self._transit_blocked(sol.q):
@@ -789,7 +788,6 @@ class Explorer:
                     ev["result"] = f"{why}; {ev['result']}"
                     return False
                 ev["result"] = ""
-                ev.pop("risks", None)
             elif self._transit_blocked(sol.q):
                 # A joint path that turns the wrist dips the hand (up to 25 cm, boxing): go in a
                 # straight line in the tool's pose space instead, as SQF-checked actions.
