@@ -453,3 +453,36 @@ def test_the_rest_rule_reads_arm_motions_only() -> None:
         (Action.ee([0.0, 0.05, 0.0]), True),
     ):
         assert bool(ex._reflexive(a, 0.0)) is sensed
+
+
+def test_a_handle_is_held_compliantly_an_object_stiffly() -> None:
+    """Each grasp segment sets the controller mode: a handle (``target_geom`` >= 0) with the wrist
+    admittance, any other grasp stiff, again when a backtrack returns to the grasp."""
+
+    @dataclasses.dataclass
+    class ModalToy(ToyRobot):
+        modes: list[bool] = dataclasses.field(default_factory=list)
+
+        def set_compliance(self, on: bool) -> None:
+            self.modes.append(on)
+
+    robot = ModalToy()
+    goal = PredicateSuccess(
+        {
+            "grasp handle": lambda: robot.held_mode >= 0,
+            "open": lambda: robot.pos[2] >= 0.09,
+            "grasp item": lambda: robot.held_mode >= 0,
+        }
+    )
+    segs = [
+        SegmentGoal(
+            "grasp handle", "grasping", target_body=7, target_geom=3, human_approach=np.r_[1.0, 0, 0]
+        ),
+        SegmentGoal("open", "manipulation", actions=(Action.ee([0, 0, 0.1]), Action.open_gripper())),
+        SegmentGoal("grasp item", "grasping", target_body=7, human_approach=np.r_[1.0, 0, 0]),
+    ]
+    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, ExplorationConfig(), trace=Trace())
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    assert ex.run(segs).success
+    # the handle, again after the backtrack from mode 0 (its opening was forbidden), then the item
+    assert robot.modes == [True, True, False]

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from safemimic.exploration.explorer import Explorer, SegmentGoal, flipped
-from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler
+from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler, GraspSamplerConfig
 from safemimic.exploration.success import PredicateSuccess
 from safemimic.world.action import Action
 from safemimic.world.observation import Observation
@@ -200,3 +202,32 @@ def test_hand_hits_fingers_palm_and_wrist_not_the_space_between_the_pads() -> No
     assert not hand_hits(at(0.0, 0.0, 0.1), pose, c, 0.0)  # ahead of the fingertips
     assert not hand_hits(at(0.07, 0.0, -0.15), pose, c, 0.0)
     assert hand_hits(at(0.045, 0.0, -0.15), pose, c, 0.015)  # within the clearance of the palm
+
+
+def _front_bar(step: float = 0.007) -> np.ndarray:
+    """(P, 3) the seen front half of a 2.4 cm bar along y at (0.7, 0, 0.8), one point per ``step`` m like
+    the dense depth grid at 0.8 m: a cross-section of four points, too few for its normals."""
+    zs = np.arange(-0.012 + step / 2, 0.012, step)  # rays from the front: evenly spaced in height
+    ys = np.arange(-0.12, 0.12 + 1e-9, step)
+    zz, yy = np.meshgrid(zs, ys)
+    x = 0.7 - np.sqrt(0.012**2 - zz**2)
+    return np.stack([x, yy, 0.8 + zz], axis=-1).reshape(-1, 3)
+
+
+def test_a_thin_handle_bar_has_grasps_across_it_only_as_a_part() -> None:
+    bar = _front_bar()
+    obs = _obs(bar, _table(0.55))
+    geoms = np.where(obs.raw_segmentation == TARGET, 7, 0).astype(np.int32)
+    obs = dataclasses.replace(obs, raw_geoms=geoms)
+
+    def across(cands: list[GraspCandidate]) -> list[GraspCandidate]:  # approach +x, fingers above/below
+        return [g for g in cands if g.approach[0] > 0.9 and abs(g.closing[2]) > 0.9]
+
+    as_part = GraspModeSampler().candidates(obs, TARGET, target_geom=7)
+    assert across(as_part)
+    for g in across(as_part):
+        assert abs(g.pose[2] - 0.8) < 0.01 and abs(g.pose[0] - 0.7) < 0.015  # centred on the bar
+    # The antipodal test alone (a whole object, or the rule off) finds none across the bar.
+    assert not across(GraspModeSampler().candidates(obs, TARGET))
+    off = GraspModeSampler(GraspSamplerConfig(enclosed_depth=0.0))
+    assert not across(off.candidates(obs, TARGET, target_geom=7))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from safemimic.safety.dataset import SafetyDatasetWriter
@@ -39,9 +40,15 @@ def make_observation(seed: int = 0, num_points: int = NUM_POINTS, valid: int | N
 
 
 def write_synthetic(
-    path: Path, seeds: range | list[int], pairs: int = 8, num_points: int = NUM_POINTS
+    path: Path,
+    seeds: range | list[int],
+    pairs: int = 8,
+    num_points: int = NUM_POINTS,
+    family: str | None = None,
 ) -> Path:
+    """Synthetic episodes (their own scene family unless ``family`` relabels them)."""
     with SafetyDatasetWriter(path, num_points=num_points) as w:
         for s in seeds:
-            w.write_episode(synthetic_episode(s, pairs, num_points))
+            ep = synthetic_episode(s, pairs, num_points)
+            w.write_episode(ep if family is None else dataclasses.replace(ep, scene_family=family))
     return path

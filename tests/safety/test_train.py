@@ -192,3 +192,23 @@ def test_fine_tuning_some_modes_keeps_the_other_networks(tmp_path: Path) -> None
         )
     with pytest.raises(ValueError, match="unknown failure modes"):
         TrainConfig(modes=("collision",))
+
+
+def test_a_file_can_lend_only_some_scene_families(tmp_path: Path) -> None:
+    """``PATH@FAMILY,...`` takes only those families' episodes of that file (an older collector's
+    articulated episodes left out while its other families are kept)."""
+    from safemimic.safety.dataset import SafetyDatasetError
+    from safemimic.safety.train import split_data_spec, train_from_file
+
+    assert split_data_spec("runs/d.h5") == (Path("runs/d.h5"), None)
+    assert split_data_spec("runs/d.h5@pick_place, carry") == (Path("runs/d.h5"), ("pick_place", "carry"))
+    assert split_data_spec(Path("odd@name.h5")) == (Path("odd@name.h5"), None)
+    with pytest.raises(SafetyDatasetError, match="PATH@FAMILY"):
+        split_data_spec("runs/d.h5@")
+    a = write_synthetic(tmp_path / "a.h5", range(0, 6), pairs=4, family="articulated")
+    b = write_synthetic(tmp_path / "b.h5", range(100, 104), pairs=4, family="carry")
+    cfg = TrainConfig(epochs=1, batch_size=8, heldout_fraction=0.3)
+    done = train_from_file([f"{a}@carry", b], tmp_path / "x.pt", cfg, tiny_config(), progress=False)
+    assert done.train_pairs + done.heldout_pairs == 16  # only b's four episodes
+    with pytest.raises(SafetyDatasetError, match="unknown scene families"):
+        train_from_file([f"{a}@drawers", b], tmp_path / "y.pt", cfg, tiny_config(), progress=False)

@@ -25,9 +25,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--data",
         required=True,
-        type=Path,
         nargs="+",
-        help="safety dataset(s) (.h5) from `safemimic collect`; several are pooled",
+        metavar="PATH[@FAMILY,...]",
+        help="safety dataset(s) (.h5) from `safemimic collect`; several are pooled; PATH@pick_place,carry "
+        "takes only those scene families of that file",
     )
     parser.add_argument(
         "--init",

@@ -111,6 +111,7 @@ class DirectExecutor(Explorer):
             self._segment = i
             self._segment_actions = 0
             if seg.kind == GRASPING:
+                self._hold_mode(seg)
                 modes = self._grasp_modes(seg)
                 ok = bool(modes) and self._execute_grasp(modes[0], 0)
                 if not ok and modes:

@@ -814,6 +814,13 @@ class Explorer:
         ev["result"] = "holding" if ok else "missed"
         return ok
 
+    def _hold_mode(self, seg: SegmentGoal) -> None:
+        """A handle (``target_geom`` >= 0) is held with the wrist admittance, an object stiffly (see
+        ``ComplianceConfig``); set at every grasp segment, it lasts until the next one."""
+        set_compliance = getattr(self.robot, "set_compliance", None)  # a toy robot has no controller modes
+        if set_compliance is not None:
+            set_compliance(seg.target_geom >= 0)
+
     def _next_grasp(self, ctx: _GraspContext, seg: SegmentGoal) -> bool:
         """Execute the next untried grasp mode of ``ctx``; on a second visit the modes are re-detected
         from a fresh observation (the object may have moved) and matched to the planned ones by approach."""
@@ -856,6 +863,7 @@ class Explorer:
                 self._segment = i
                 self._segment_actions = 0
                 if seg.kind == GRASPING:
+                    self._hold_mode(seg)
                     ctx = _GraspContext(index=i, modes=self._grasp_modes(seg), mark=len(self.stack))
                     if not self._next_grasp(ctx, seg):
                         stopped = f"no grasp mode of {seg.name} worked"
@@ -887,6 +895,7 @@ class Explorer:
                     for k in range(grasp.index, n):  # undone by the unwind: no longer achieved
                         done[k] = False
                         outcomes[k].success = False
+                    self._hold_mode(segments[grasp.index])
                     if not self._next_grasp(grasp, segments[grasp.index]):
                         stopped = f"no grasp mode of {segments[grasp.index].name} worked"
                         break

@@ -66,6 +66,13 @@ class GraspSamplerConfig:
     max_object_points: int = 3000  # object points kept (random subset above this) for the geometry
     antipodal_angle: float = 0.52  # rad (30 deg): a pad's contact normal within this of the closing axis
     min_antipodal: float = 0.5  # fraction of the points at a pad that must face it (one pad at least)
+    # A handle (a part, ``target_geom``) whose seen surface in the window ends within this depth along
+    # the approach (a 2.4 cm bar) lies wholly between the pads: closing centres it, whatever the normals
+    # say (at ~7 mm per ray a bar's cross-section holds too few points for its normals; the facing ones
+    # lie within 1.6 mm of its extreme). load_oven's bar had no candidate without it. Not for whole
+    # objects: on boxing's package and shelving's item it added modes that lost seed 102 of both. Not in
+    # GPD, whose clouds are dense enough for normals on a bar.
+    enclosed_depth: float = 0.025  # m; 0 turns it off
     scene_margin: float = 0.45  # m around the object's box: farther scene points cannot meet a sweep
     # A depth camera sees surfaces, not solids: a table's top is seen but its edge and thickness are not,
     # and a palm passing just below a seen edge hits it. Each seen non-target point stands for this much
@@ -116,12 +123,13 @@ class GraspModeSampler:
         seeds = obj[rng.choice(obj.shape[0], min(c.num_seeds, obj.shape[0]), replace=False)]  # (S, 3)
         centroid = obj.mean(axis=0)
         normals = surface_normals(obj)  # (N, 3), sign-free
+        enclosed = c.enclosed_depth if target_geom >= 0 else 0.0
         out: list[GraspCandidate] = []
         for rot in self._frames(rng):
             x, y, z = rot[:, 0], rot[:, 1], rot[:, 2]
             o = obj @ rot  # (N, 3): object points along the candidate's x (pad width), y (closing), z
             for p in seeds @ rot:
-                cand = self._local_candidate(o - p, normals @ y, scene, p, rot)
+                cand = self._local_candidate(o - p, normals @ y, scene, p, rot, enclosed)
                 if cand is None:
                     continue
                 centre, width, support = cand
@@ -175,11 +183,13 @@ class GraspModeSampler:
         scene: np.ndarray,
         p: np.ndarray,
         rot: np.ndarray,
+        enclosed_depth: float = 0.0,
     ) -> tuple[np.ndarray, float, float] | None:
         """The grasp around seed ``p`` (3,) (candidate-frame coordinates) or None.
 
         ``rel`` (N, 3): object points minus ``p`` in the candidate frame; ``scene`` (S, 3): base-frame
-        points of everything else; ``n_close`` (N,): surface normals dotted with the closing axis.
+        points of everything else; ``n_close`` (N,): surface normals dotted with the closing axis;
+        ``enclosed_depth`` > 0: a part that shallow passes the antipodal test (see the config).
         Returns (grasp centre (3,) in the base frame, width m, antipodal support in [0, 1])."""
         c = self.config
         open_half = c.max_width / 2 + 0.005
@@ -215,6 +225,8 @@ class GraspModeSampler:
         facing = np.abs(n_close[local]) > np.cos(c.antipodal_angle)
         fracs = [float(np.mean(facing[side])) for side in (ly < lo + 0.01, ly > hi - 0.01)]
         support = max(fracs)
+        if float(wz.max() - top) <= enclosed_depth:
+            support = max(support, c.min_antipodal)
         if support < c.min_antipodal:
             return None
         offset = np.array([cx, cy, cz])

@@ -54,8 +54,9 @@ if TYPE_CHECKING:  # the dataset module imports torch: workers only build plain 
 DEFAULT_PAIRS = 43_200  # paper, Fig. "Simulation training domains": 43200 state-action pairs
 # Written to every file as ``collector_revision``; a resume across revisions is refused. 2: a restored
 # branch state keeps the wrist F/T reading, its filter and the solver warm start (2026-12-13; 1 had the
-# last sibling's F/T reading).
-COLLECTOR_REVISION = 2
+# last sibling's F/T reading). 3: the articulated family holds its handles with the wrist admittance
+# (``MujocoRobot.set_compliance``), as the explorer does (2026-12-13).
+COLLECTOR_REVISION = 3
 DEFAULT_FAMILIES: tuple[str, ...] = tuple(FAMILIES)
 
 
@@ -192,6 +193,7 @@ def episode_arrays(family: str, seed: int, config: CollectConfig | None = None) 
     # The start torso height is drawn by the scene's build; the home posture is read at reset.
     sim.config = robot_config(sensor["depth_noise_std"], scene.home_torso)
     sim.reset(obs_seed)
+    sim.set_compliance(family == "articulated")  # as the explorer does once it holds a handle
     rng = np.random.default_rng(plan_seed)
     planner = make_planner(scene, sim, rng, config.planner)
     rec = _Recorder()

@@ -316,6 +316,19 @@ class FileTrainingResult(NamedTuple):
     heldout_metrics: dict[str, ModeMetrics] | None  # per mode at SQF_THRESHOLD, and "any"
 
 
+def split_data_spec(spec: str | Path) -> tuple[Path, tuple[str, ...] | None]:
+    """``PATH`` or ``PATH@FAMILY,FAMILY``: a dataset file and the scene families to take from it (None:
+    all), e.g. ``runs/sqf_data3.h5@pick_place,navigation,carry`` leaves out an older collector's
+    articulated episodes. A Path is taken whole (an ``@`` in a real file name: pass a Path)."""
+    if isinstance(spec, Path) or "@" not in spec:
+        return Path(spec), None
+    path, _, fams = str(spec).rpartition("@")
+    families = tuple(f.strip() for f in fams.split(",") if f.strip())
+    if not path or not families:
+        raise SafetyDatasetError(f"{spec!r}: write PATH or PATH@FAMILY[,FAMILY...]")
+    return Path(path), families
+
+
 def train_from_file(
     data: str | Path | Sequence[str | Path],
     out: str | Path,
@@ -329,7 +342,8 @@ def train_from_file(
 ) -> FileTrainingResult:
     """Train on safety dataset files and write the checkpoint: what ``safemimic train-sqf`` does.
 
-    ``data`` is one file or several (their pairs are pooled; each is split alike). The episodes are
+    ``data`` is one file or several (their pairs are pooled; each is split alike), each optionally with
+    the scene families to take from it (:func:`split_data_spec`). The episodes are
     split by ``config.heldout_fraction`` / ``split_seed`` (data with one episode is used whole); the
     held-out split is evaluated after every epoch and at the end, and its metrics are stored in the
     checkpoint's metadata with the losses. ``init``: a checkpoint to fine-tune instead of training a new
@@ -363,7 +377,8 @@ def train_from_file(
             )
     mcfg = model_config or (start.config if start is not None else SafetyModelConfig())
     say = log or (lambda _line: None)
-    paths = [Path(data)] if isinstance(data, (str, Path)) else [Path(x) for x in data]
+    specs = [split_data_spec(x) for x in ([data] if isinstance(data, (str, Path)) else data)]
+    paths = [p for p, _ in specs]
     if not paths:
         raise SafetyDatasetError("no dataset given; pass at least one file from `safemimic collect`")
     for path in paths:
@@ -371,21 +386,24 @@ def train_from_file(
             raise SafetyDatasetError(
                 f"{path}: no such file; collect one with `safemimic collect --out {path}`"
             )
-    where = " + ".join(str(p) for p in paths)
+    where = " + ".join(str(p) + (f"@{','.join(f)}" if f else "") for p, f in specs)
     # With a single episode there is nothing to hold out: train on all of it.
     use_heldout = cfg.heldout_fraction > 0 and sum(len(read_episode_seeds(p)) for p in paths) >= 2
     split: Split = "train" if use_heldout else "all"
-    train = SafetyDataset.concat(
-        [SafetyDataset(p, split, cfg.heldout_fraction, cfg.split_seed) for p in paths]
-    )
+    try:
+        train = SafetyDataset.concat(
+            [SafetyDataset(p, split, cfg.heldout_fraction, cfg.split_seed, f) for p, f in specs]
+        )
+    except ValueError as exc:  # an unknown family after @
+        raise SafetyDatasetError(str(exc)) from None
     heldout = None
     if use_heldout:
         held_parts = []
-        for p in paths:
+        for p, f in specs:
             try:
-                held_parts.append(SafetyDataset(p, "heldout", cfg.heldout_fraction, cfg.split_seed))
+                held_parts.append(SafetyDataset(p, "heldout", cfg.heldout_fraction, cfg.split_seed, f))
             except SafetyDatasetError:
-                if len(paths) == 1:
+                if len(specs) == 1:
                     raise
         heldout = SafetyDataset.concat(held_parts) if held_parts else None
     if len(train) == 0:

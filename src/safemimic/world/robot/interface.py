@@ -99,3 +99,7 @@ class Robot(Protocol):
     def joint_command(self) -> np.ndarray:
         """(8,) commanded torso + arm joint positions."""
         ...
+
+    def set_compliance(self, on: bool) -> None:
+        """Yield to the wrist wrench while the gripper is closed (True: a handle is held) or stay stiff."""
+        ...

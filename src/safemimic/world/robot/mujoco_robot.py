@@ -48,6 +48,33 @@ class ActionConfig:
 
 
 @dataclass(frozen=True)
+class ComplianceConfig:
+    """Wrist force-torque admittance while the gripper is closed on an articulated object's handle.
+
+    A stiff position-controlled arm holding a drawer's handle turns every centimetre the commanded path
+    leaves the drawer's axis into force (5 cm off: over the 50 N / 8 N m limits); a real arm opening doors
+    runs an admittance controller on its wrist sensor and yields. Each substep the part of the sensed
+    wrench beyond a dead band moves the arm's joint targets so the sensor point gives way along it
+    (velocity = excess / damping, mapped to torso + arm joints by damped least squares). It runs while the
+    gripper is closed after ``MujocoRobot.set_compliance(True)`` (the skill holding a handle asks for it,
+    as a real robot switches controllers per skill; a carried object's weight is not compensated, so it
+    stays off for pick and place). Measured at store_in_drawer seed 100's first four held states, 44
+    samples N(human step, 0.05): 36 broke the F/T limit stiff, 7 with it. Not in the paper (its robot's
+    controller is not described); ``enabled=False`` keeps the arm stiff whatever is asked."""
+
+    enabled: bool = True
+    force_deadband: float = 10.0  # N
+    torque_deadband: float = 1.5  # N m
+    force_damping: float = 100.0  # N s/m: yields 0.2 m/s at 30 N (an action moves the hand <= 0.375 m/s)
+    torque_damping: float = 8.0  # N m s/rad
+    max_speed: float = 0.3  # m/s of yield at most
+    max_turn: float = 1.0  # rad/s
+    dls_damping: float = 0.05  # damped least-squares regularizer
+    joint_margin: float = 0.05  # rad (m for the torso: a tenth) the yield keeps from a range end, unless
+    # the command itself is nearer (the joint-limit detector's zone is 0.02 rad / 2 mm)
+
+
+@dataclass(frozen=True)
 class RobotConfig:
     world: WorldConfig = field(default_factory=WorldConfig)
     actions: ActionConfig = field(default_factory=ActionConfig)
@@ -55,6 +82,7 @@ class RobotConfig:
     camera: PointCloudConfig = field(default_factory=PointCloudConfig)
     force_torque: ForceTorqueConfig = field(default_factory=ForceTorqueConfig)
     monitor: MonitorConfig = field(default_factory=MonitorConfig)
+    compliance: ComplianceConfig = field(default_factory=ComplianceConfig)
     home: tuple[float, ...] = HOME_RIGHT
 
 
@@ -101,6 +129,15 @@ class MujocoRobot:
         self._finger_open = float(m.actuator_ctrlrange[self._finger_act[0], 1])
         self._finger_closed = float(m.actuator_ctrlrange[self._finger_act[0], 0])
         self._site = m.site(f"gripper_{arm}_grasping_frame").id
+        self._ft_site = m.site(f"wrist_{arm}_ft_site").id
+        self._arm_dof = np.array([m.joint(n).dofadr[0] for n in self.world.arm_joints])
+        self._comp = np.zeros(len(self.world.arm_joints))  # (8,) joint-target offset the admittance added
+        self._jac = np.zeros((6, m.nv))
+        self._compliant = False  # set_compliance: the admittance runs while this and the gripper is closed
+        ranges = self.monitor.joint_ranges  # (8, 2)
+        margin = np.full(len(ranges), c.compliance.joint_margin)
+        margin[0] *= 0.1  # the torso lift is a slide (m)
+        self._comply_lo, self._comply_hi = ranges[:, 0] + margin, ranges[:, 1] - margin
         self._rng = np.random.default_rng(seed)
         self._q_cmd = np.asarray(c.home, dtype=np.float64)
         self._base_cmd = np.zeros(3)
@@ -121,6 +158,8 @@ class MujocoRobot:
         self._q_cmd = np.asarray(self.config.home, dtype=np.float64)
         d.qpos[self._arm_q] = self._q_cmd
         d.ctrl[self._arm_act] = self._q_cmd
+        self._comp[:] = 0.0
+        self._compliant = False
         other = "left" if self.arm == "right" else "right"
         for i, q in enumerate(TUCK_LEFT, start=1):
             j = f"arm_{other}_{i}_joint"
@@ -302,12 +341,11 @@ class MujocoRobot:
         dur = max(0.5, float(np.max(np.abs(q - start))) / speed)
         n = max(1, int(round(dur / m.opt.timestep)))
         for s in _min_jerk(np.arange(1, n + 1) / n):
-            d.ctrl[self._arm_act] = start + (q - start) * s
-            mujoco.mj_step(m, d)
-            self.monitor.step(d)
+            self._step(start + (q - start) * s)
         self._q_cmd = q.copy()
         self._ee_cmd = self.ik.forward(q)
         self._run(int(round(self.config.actions.settle / m.opt.timestep)))
+        self._absorb_compliance()
         self.monitor.end()
         dur_s = float(d.time - t0)
         self.time_in_actions += dur_s
@@ -341,6 +379,15 @@ class MujocoRobot:
         self.monitor.end()
         self.time_in_actions += duration
 
+    def set_compliance(self, on: bool) -> None:
+        """Ask for the wrist admittance (:class:`ComplianceConfig`) whenever the gripper is closed from now
+        on (True: holding a handle), or for the stiff arm (False). Takes effect at the next substep."""
+        self._compliant = bool(on)
+
+    @property
+    def compliant(self) -> bool:
+        return self._compliant
+
     def hold(self, seconds: float) -> None:
         if not np.isfinite(seconds) or seconds < 0:
             raise ValueError(f"hold needs a finite, non-negative duration, got {seconds}")
@@ -356,10 +403,55 @@ class MujocoRobot:
         return 0.0
 
     def _run(self, n: int) -> None:
-        m, d, mon = self.model, self.data, self.monitor
         for _ in range(n):
-            mujoco.mj_step(m, d)
-            mon.step(d)
+            self._step(None)
+
+    def _step(self, arm_target: np.ndarray | None) -> None:
+        """One physics substep; ``arm_target`` (8,) the torso + arm joint targets (None: unchanged), with
+        the admittance's offset added while the gripper is closed."""
+        d = self.data
+        comply = self._compliant and not self._gripper_open and self.config.compliance.enabled
+        if arm_target is not None or comply or self._comp.any():
+            nominal = arm_target if arm_target is not None else d.ctrl[self._arm_act] - self._comp
+            if comply:
+                self._comply(nominal)
+            d.ctrl[self._arm_act] = nominal + self._comp
+        mujoco.mj_step(self.model, d)
+        self.monitor.step(d)
+
+    def _comply(self, q_nom: np.ndarray) -> None:
+        """Admittance: move ``_comp`` so the F/T sensor point yields to the sensed wrench's excess over the
+        dead band (velocity excess / damping, one substep of it), by damped least squares on the torso +
+        arm Jacobian of the sensor site (world frame)."""
+        c = self.config.compliance
+        m, d = self.model, self.data
+        w = self.monitor.wrench  # (6,) filtered, in the sensor frame
+        rot = d.site_xmat[self._ft_site].reshape(3, 3)
+        f, t = rot @ w[:3], rot @ w[3:]
+        fn, tn = float(np.linalg.norm(f)), float(np.linalg.norm(t))
+        if fn <= c.force_deadband and tn <= c.torque_deadband:
+            return
+        v = np.zeros(6)
+        if fn > c.force_deadband:
+            v[:3] = -f / fn * min((fn - c.force_deadband) / c.force_damping, c.max_speed)
+        if tn > c.torque_deadband:
+            v[3:] = -t / tn * min((tn - c.torque_deadband) / c.torque_damping, c.max_turn)
+        mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self._ft_site)
+        jac = self._jac[:, self._arm_dof]  # (6, 8)
+        dq = jac.T @ np.linalg.solve(jac @ jac.T + c.dls_damping**2 * np.eye(6), v * m.opt.timestep)
+        lo, hi = self._comply_lo, self._comply_hi
+        self._comp = np.clip(q_nom + self._comp + dq, np.minimum(lo, q_nom), np.maximum(hi, q_nom)) - q_nom
+
+    def _absorb_compliance(self) -> None:
+        """End of an action: what the admittance yielded becomes the command (the arm stays where it gave
+        way; the next action starts there)."""
+        if not self._comp.any():
+            return
+        lo, hi = self.monitor.joint_ranges[:, 0], self.monitor.joint_ranges[:, 1]
+        self._q_cmd = np.clip(self._q_cmd + self._comp, lo, hi)
+        self._comp[:] = 0.0
+        self.data.ctrl[self._arm_act] = self._q_cmd
+        self._ee_cmd = self.ik.forward(self._q_cmd)
 
     def _do_gripper(self, open_: bool) -> None:
         ac = self.config.actions
@@ -372,9 +464,9 @@ class MujocoRobot:
         s = _min_jerk(np.arange(1, n + 1) / n)
         for si in s:
             d.ctrl[self._finger_act] = start + (goal - start) * si
-            mujoco.mj_step(m, d)
-            self.monitor.step(d)
+            self._step(None)
         self._run(int(round(ac.settle / m.opt.timestep)))
+        self._absorb_compliance()
         self._gripper_open = open_
         if not open_:
             self.monitor.on_gripper_closed(d)
@@ -431,16 +523,18 @@ class MujocoRobot:
             if segs > 0:
                 u = s * segs
                 k = min(int(u), segs - 1)
-                d.ctrl[self._arm_act] = path[k] + (u - k) * (path[k + 1] - path[k])
+                arm_target: np.ndarray | None = path[k] + (u - k) * (path[k + 1] - path[k])
+            else:
+                arm_target = None
             if action.moves_base:
                 dx, dy, dyaw = se2_exp(twist * s)
                 d.ctrl[self._base_act] = base0 + np.array([c0 * dx - s0 * dy, s0 * dx + c0 * dy, dyaw])
-            mujoco.mj_step(m, d)
-            self.monitor.step(d)
+            self._step(arm_target)
         self._q_cmd = path[-1].copy()
         if action.moves_base:
             dx, dy, dyaw = se2_exp(twist)
             self._base_cmd = base0 + np.array([c0 * dx - s0 * dy, s0 * dx + c0 * dy, dyaw])
             d.ctrl[self._base_act] = self._base_cmd
         self._run(int(round(ac.settle / dt)))
+        self._absorb_compliance()
         return ik_err

@@ -35,6 +35,10 @@ class SimSnapshot:
     wrench: np.ndarray
     ft_filter: tuple[np.ndarray, np.ndarray, int]
     qacc_warmstart: np.ndarray
+    # Whether the gripper was commanded open: the arm's admittance runs only while it is closed, and a
+    # branch that opened the hand must not leave the restored (holding) state stiff.
+    gripper_open: bool = True
+    compliant: bool = False
 
 
 class TrainingSim(MujocoRobot):
@@ -54,6 +58,8 @@ class TrainingSim(MujocoRobot):
             wrench=self.monitor.wrench.copy(),
             ft_filter=self.monitor.ft.filter_state(),
             qacc_warmstart=d.qacc_warmstart.copy(),
+            gripper_open=self._gripper_open,
+            compliant=self._compliant,
         )
 
     def restore(self, snap: SimSnapshot) -> None:
@@ -71,4 +77,7 @@ class TrainingSim(MujocoRobot):
         self.monitor.ft.set_filter_state(snap.ft_filter)
         self.monitor.wrench = snap.wrench.copy()
         d.qacc_warmstart[:] = snap.qacc_warmstart
+        self._gripper_open = snap.gripper_open
+        self._compliant = snap.compliant
+        self._comp[:] = 0.0  # snapshots are taken between actions, where the yield is absorbed
         mujoco.mj_forward(self.model, d)

@@ -25,6 +25,7 @@ from safemimic.world.robot.tiago import ROBOT_GROUP
 class PointCloudConfig:
     width: int = 64  # rays per row; the Astra's 640x480 image subsampled 10x (speed: ~1.3 ms for 3072 rays)
     height: int = 48
+    dense_factor: int = 2  # the dense grid has this many times the rays per row and per column
     num_points: int = 1024  # N after farthest-point sampling
     depth_noise_std: float = 0.0  # m at 1 m depth; std = value * depth^2 (0: noise-free)
     min_depth: float | None = None  # None: the figures' 0.4 m
@@ -83,7 +84,7 @@ class DepthCamera:
         self.cam_id = model.camera("head_camera").id
         hfov, vfov = np.deg2rad(fig.camera_fov_deg[0]), np.deg2rad(fig.camera_fov_deg[1])
         self._grid = _RayGrid.make(c.width, c.height, hfov, vfov)
-        self._dense = _RayGrid.make(2 * c.width, 2 * c.height, hfov, vfov)
+        self._dense = _RayGrid.make(c.dense_factor * c.width, c.dense_factor * c.height, hfov, vfov)
         self._cutoff = float(self.max_depth / self._grid.cos.min())
         self._geomgroup = np.ones(6, dtype=np.uint8)
         self._geomgroup[ROBOT_GROUP] = 0
