@@ -486,3 +486,47 @@ def test_a_handle_is_held_compliantly_an_object_stiffly() -> None:
     assert ex.run(segs).success
     # the handle, again after the backtrack from mode 0 (its opening was forbidden), then the item
     assert robot.modes == [True, True, False]
+
+
+class _DropRisk:
+    """Opening the gripper reads 0.9 on the object-drop head, everything else 0."""
+
+    def risks(self, obs: object, actions: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(actions), 6))
+        out[actions[:, 9] > 0, 5] = 0.9
+        return out
+
+
+def test_letting_go_of_a_handle_cannot_drop_an_object() -> None:
+    ex = Explorer(ToyRobot(), _DropRisk(), PredicateSuccess({}), ExplorationConfig(), trace=Trace())
+    handle = SegmentGoal("grasp handle", "grasping", target_body=7, target_geom=3)
+    item = SegmentGoal("grasp item", "grasping", target_body=7)
+    ex._hold_mode(handle)
+    assert ex._action_risk(Action.open_gripper())[1] == 0.0
+    ex._hold_mode(item)
+    assert ex._action_risk(Action.open_gripper())[1] == 0.9  # a carried object can fall
+    ex._hold_mode(handle)
+    assert ex._action_risk(Action.ee([0.0, 0.0, 0.05]))[1] == 0.0
+
+
+def test_after_letting_go_of_a_handle_the_hand_backs_out_along_its_approach() -> None:
+    @dataclasses.dataclass
+    class Facing(ToyRobot):  # the tool's approach (z) along the base's +x
+        def ee_pose(self) -> np.ndarray:
+            return np.r_[self.pos, np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]
+
+    robot = Facing()
+    goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0, "open": lambda: True, "go": lambda: True})
+    segs = [
+        SegmentGoal("grasp", "grasping", target_body=7, target_geom=3, human_approach=np.r_[1, 0, 0]),
+        SegmentGoal("open", "manipulation", actions=(Action.ee([0, 0, 0.01]), Action.open_gripper())),
+        SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
+    ]
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(), trace=trace)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    assert ex.run(segs).success
+    steps = trace.of_type("drive_hand")
+    assert [e["step"] for e in steps] == ["back_out"] and steps[0]["executed"]
+    back = next(e for e in trace.of_type("execute") if e["t"] > steps[0]["t"])
+    np.testing.assert_allclose(back["action"][:3], [-0.12, 0.0, 0.0], atol=1e-9)

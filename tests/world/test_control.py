@@ -115,3 +115,24 @@ def test_solve_ee_from_a_warm_start_stays_in_its_branch(free_robot: MujocoRobot)
     assert float(np.max(np.abs(sol.q - q))) < 0.3
     with pytest.raises(ValueError, match="q_start"):
         free_robot.solve_ee(pose, q_start=np.zeros(7))
+
+
+def test_limit_avoidance_turns_joints_from_their_range_ends_in_the_null_space() -> None:
+    """A posture with two wrist joints 0.01 rad from their upper ends, the tool held where it is:
+    with avoidance the redundant joints move them inside over a few solves and the tool stays within the
+    solver's tolerance; without it nothing moves."""
+    for avoid in (0.0, 0.15):
+        ik = ArmIK(config=IKConfig(limit_avoidance=avoid))
+        q = np.asarray(HOME_RIGHT, dtype=np.float64).copy()
+        q[5], q[7] = ik._ranges[5, 1] - 0.01, ik._ranges[7, 1] - 0.01
+        target = ik.forward(q)
+        qs = q.copy()
+        for _ in range(5):
+            res = ik.solve(target, qs)
+            qs = res.q
+            assert res.position_error < 1e-3 and res.orientation_error < 0.01
+        if avoid == 0.0:
+            np.testing.assert_allclose(qs, q, atol=1e-9)
+        else:
+            assert qs[7] < q[7] - 0.05  # measured 2.084 -> 1.96 rad
+            assert np.all(qs <= ik._ranges[:, 1] + 1e-9) and np.all(qs >= ik._ranges[:, 0] - 1e-9)

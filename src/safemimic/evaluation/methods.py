@@ -16,8 +16,6 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-import numpy as np
-
 from safemimic.evaluation.binding import Trial
 from safemimic.evaluation.monitor import HumanMonitor
 from safemimic.exploration.config import ExplorationConfig
@@ -119,7 +117,7 @@ class DirectExecutor(Explorer):
             else:
                 for a in seg.actions:
                     if self.use_sqf:
-                        q = float(np.max(self.risk.risks(self.robot.observe(), a.vector[None])))
+                        _, q = self._action_risk(a)
                         if q > self.config.epsilon:
                             self.skipped += 1
                             continue

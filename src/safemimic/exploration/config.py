@@ -71,6 +71,11 @@ class ExplorationConfig:
     # height, a hand just above the counter after a place) was driven into the wall / along the counter.
     # 0 turns it off.
     drive_hand_lift: float = 0.1  # m
+    # After letting go of a handle the open fingers still straddle it: lifting drives a finger into the
+    # bar and driving away drags them along it (load_oven seed 100: 3-11x the F/T limit). The hand
+    # first backs out this far along its approach (SQF-checked, as a person steps the hand back), and
+    # stays back. 0 turns it off (not in the paper).
+    handle_back_out: float = 0.12  # m
     released_opening: float = 0.08  # m: a gripper opened wider counts as open (fully open: 0.09); a
     # manipulation segment whose goal held before its planned release still releases (not in the paper)
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends

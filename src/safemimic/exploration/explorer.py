@@ -42,6 +42,7 @@ from safemimic.world.action import (
     Action,
     clip_to_limits,
 )
+from safemimic.world.failure_mode import FailureMode
 from safemimic.world.observation import Observation
 from safemimic.world.robot.interface import JointState, Robot
 
@@ -229,6 +230,7 @@ class Explorer:
         self._sensed_kind = ""  # what the last sensed failure was: "joint_limit", "blocked", "force_torque"
         self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _next_grasp
         self._reach_offset = 0  # set by _reach_grasp: where the next base offset search begins
+        self._handle_held = False  # the last grasp segment took a handle (``_hold_mode``)
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(self, kind: str, action: Action | None, inverse: bool, q_safe: float | None) -> None:
@@ -354,7 +356,7 @@ class Explorer:
         state = _state_key(obs)
         known = [self._sensed_before(state, c) for c in cands]
         risks = np.asarray(self.risk.risks(obs, cands), dtype=np.float64)  # (m, K)
-        q = risks.max(axis=1) if risks.size else np.zeros(len(cands))
+        q = self._q_safe(risks, cands)
         # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
         # nearer the human's action (sample 0) goes first, so a safe path stays close to the demonstration.
         near = np.linalg.norm(cands - samples[0, t], axis=1)
@@ -428,7 +430,11 @@ class Explorer:
         lift = self.config.drive_hand_lift
         mark = len(self.stack)
         lifted = False
-        if seg.kind == NAVIGATION and after_arm and lift > 0:
+        if seg.kind == NAVIGATION and after_arm and self._handle_held and not self._gripper_closed():
+            back = self._back_out()
+            if back is not None:
+                self._hand_step(back, "back_out")  # the hand stays back, whatever the drive does
+        elif seg.kind == NAVIGATION and after_arm and lift > 0:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
         if ok and seg.kind == MANIPULATION:
@@ -460,6 +466,18 @@ class Explorer:
             if step.kind == "action" and step.action is not None and step.action.is_gripper:
                 return step.action.gripper_command < 0
         return float(self.robot.observe().gripper_opening) < self.config.released_opening
+
+    def _back_out(self) -> Action | None:
+        """The hand's motion ``handle_back_out`` m back along its approach (tool z, base frame), or None
+        when turned off or the robot reports no tool pose (a toy)."""
+        d = self.config.handle_back_out
+        pose = getattr(self.robot, "ee_pose", None)
+        if d <= 0 or pose is None:
+            return None
+        q = np.asarray(pose()[3:], dtype=np.float64)  # wxyz
+        m = np.zeros(9)
+        mujoco.mju_quat2Mat(m, q)
+        return Action.ee(-d * m.reshape(3, 3)[:, 2])
 
     def _hand_step(self, a: Action, what: str) -> bool:
         """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""
@@ -708,8 +726,28 @@ class Explorer:
 
     def _action_risk(self, a: Action) -> tuple[np.ndarray, float]:
         """The SQF's per-mode risks (K,) of the single action ``a`` from the current state, and Q_safe."""
-        risks = np.asarray(self.risk.risks(self.robot.observe(), a.vector[None]), dtype=np.float64)[0]
-        return risks, float(risks.max()) if risks.size else 0.0
+        risks = np.asarray(self.risk.risks(self.robot.observe(), a.vector[None]), dtype=np.float64)
+        return risks[0], float(self._q_safe(risks, a.vector[None])[0])
+
+    def _q_safe(self, risks: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """(m,) Q_safe of (m, K) per-mode ``risks`` for (m, 10) ``actions``: the max over the modes, except
+        that opening the gripper on a handle (the hold mode of the last grasp segment) cannot drop an
+        object or lose a grasp it means to end, so the grasp-loss and object-drop heads are not read for
+        it (their failure modes are a held object falling and a handle slipping out during the motion).
+        Without this the late release after load_oven's opening scored 0.81 (object drop, seed 100), the
+        hand stayed on the handle, every drive that followed was filtered and the backtrack to the grasp
+        undid the opened door."""
+        if risks.size == 0:
+            return np.zeros(len(actions))
+        q = risks.max(axis=1)
+        if self._handle_held and risks.shape[1] == len(FailureMode):
+            letting_go = actions[:, 9] > 0  # the gripper entry: +1 opens
+            if letting_go.any():
+                kept = [
+                    int(m) for m in FailureMode if m not in (FailureMode.GRASP_LOSS, FailureMode.OBJECT_DROP)
+                ]
+                q[letting_go] = risks[letting_go][:, kept].max(axis=1)
+        return q
 
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
@@ -817,9 +855,10 @@ class Explorer:
     def _hold_mode(self, seg: SegmentGoal) -> None:
         """A handle (``target_geom`` >= 0) is held with the wrist admittance, an object stiffly (see
         ``ComplianceConfig``); set at every grasp segment, it lasts until the next one."""
+        self._handle_held = seg.target_geom >= 0
         set_compliance = getattr(self.robot, "set_compliance", None)  # a toy robot has no controller modes
         if set_compliance is not None:
-            set_compliance(seg.target_geom >= 0)
+            set_compliance(self._handle_held)
 
     def _next_grasp(self, ctx: _GraspContext, seg: SegmentGoal) -> bool:
         """Execute the next untried grasp mode of ``ctx``; on a second visit the modes are re-detected

@@ -34,6 +34,19 @@ class IKConfig:
     # joint limit their gaps are made of, the feasible strategies of refrigerating and load_oven lose a
     # pose they need, and 56 instead of 70 of 300 random poses in front of the robot are reachable.
     limit_margin: float = 0.0
+    # Joint-limit avoidance in the null space (ours, for executed motions; ``solve_ee``'s planning keeps
+    # its own margins): an arm joint nearer than ``limit_avoidance`` rad to a range end (the torso lift:
+    # ``torso_avoidance`` m) has its posture target moved that far inside, at ``limit_avoidance_cost``
+    # (torso ``torso_avoidance_cost``), for at least ``limit_avoidance_iters`` iterations, so the
+    # redundant joints turn it away from the end while the tool keeps its target (the frame task's cost is
+    # 1). Unlike ``limit_margin`` nothing is forbidden: a pose that needs the range end still gets it.
+    # Off by default: on seeds 100-103 (SafeMimic) it gave 2 / 28 successes, 47 stages and 11.0 % unsafe
+    # actions against 2 / 28, 48 and 9.5 % without (docs/exploration.md). 0 turns it off.
+    limit_avoidance: float = 0.0
+    limit_avoidance_cost: float = 0.05
+    limit_avoidance_iters: int = 4
+    torso_avoidance: float = 0.03  # m: the torso lift's margin (with limit_avoidance > 0)
+    torso_avoidance_cost: float = 0.5  # the torso's own posture cost is 0.05: near an end it must yield
 
 
 @dataclass(frozen=True)
@@ -79,7 +92,15 @@ class ArmIK:
         )
         cost = np.full(self.model.nv, self.config.posture_cost)
         cost[self.model.joint("torso_lift_joint").dofadr[0]] = self.config.torso_posture_cost
+        self._posture_cost = cost.copy()
         self.posture_task = mink.PostureTask(self.model, cost=cost)
+        ids = [self.model.joint(n).id for n in self.joints]
+        self._ranges = self.model.jnt_range[ids].copy()  # (8, 2)
+        self._dofs = np.array([self.model.joint(n).dofadr[0] for n in self.joints])
+        self._avoid = np.full(len(self.joints), self.config.limit_avoidance)
+        self._avoid[0] = self.config.torso_avoidance  # the torso lift is a slide (m)
+        self._avoid_cost = np.full(len(self.joints), self.config.limit_avoidance_cost)
+        self._avoid_cost[0] = self.config.torso_avoidance_cost
         self.freeze = mink.DofFreezingTask(self.model, dof_indices=frozen)
         # The margin is for the torso and arm only: the frozen joints (fingers, head, left arm) may rest
         # within it of their limits, and a frozen joint the limit pushed inwards makes the QP infeasible.
@@ -101,16 +122,34 @@ class ArmIK:
         self.set_joints(q)
         return self.configuration.get_transform_frame_to_world(self.site, "site")
 
-    def solve(self, target: mink.SE3, q_start: np.ndarray) -> IKResult:
-        """Joint targets reaching ``target`` (tool pose, base frame), warm-started at ``q_start`` (8,)."""
+    def solve(self, target: mink.SE3, q_start: np.ndarray, avoid_limits: bool = True) -> IKResult:
+        """Joint targets reaching ``target`` (tool pose, base frame), warm-started at ``q_start`` (8,);
+        ``avoid_limits`` False: no ``limit_avoidance`` (planning a posture from a seed, which has its own
+        margins)."""
         cfg = self.config
         self.set_joints(q_start)
         self.frame_task.set_target(target)
-        self.posture_task.set_target(self.configuration.q.copy())
+        posture = self.configuration.q.copy()
+        min_iters = 0
+        cost = self._posture_cost
+        if cfg.limit_avoidance > 0 and avoid_limits:
+            q = posture[self.qpos_ids]
+            inside = np.clip(q, self._ranges[:, 0] + self._avoid, self._ranges[:, 1] - self._avoid)
+            near = inside != q
+            if near.any():
+                posture[self.qpos_ids] = inside
+                cost = cost.copy()
+                cost[self._dofs[near]] = self._avoid_cost[near]
+                min_iters = cfg.limit_avoidance_iters
+        self.posture_task.set_cost(cost)
+        self.posture_task.set_target(posture)
         it = 0
         pe, oe = pose_error(self.configuration.get_transform_frame_to_world(self.site, "site"), target)
         for it in range(1, cfg.max_iters + 1):
-            if pe < cfg.pos_tolerance and oe < cfg.ori_tolerance:
+            if it == min_iters + 1 and min_iters:  # avoidance done: converge as without it
+                self.posture_task.set_cost(self._posture_cost)
+                self.posture_task.set_target(self.configuration.q.copy())
+            if pe < cfg.pos_tolerance and oe < cfg.ori_tolerance and it > min_iters:
                 it -= 1
                 break
             vel = mink.solve_ik(

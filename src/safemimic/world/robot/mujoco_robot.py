@@ -302,7 +302,7 @@ class MujocoRobot:
         starts = [warm] + [rng.uniform(lo, hi) for _ in range(num_seeds)]
         best: tuple[float, IKResult] | None = None
         for q0 in starts:
-            res = self.ik.solve(target, q0)
+            res = self.ik.solve(target, q0, avoid_limits=False)
             if res.position_error > 2e-3 or res.orientation_error > 0.02:
                 continue
             gaps = np.minimum(res.q - lo, hi - res.q)
