@@ -3,6 +3,7 @@
 import dataclasses
 
 import numpy as np
+import pytest
 
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
 from safemimic.exploration.explorer import sample_around
@@ -530,3 +531,35 @@ def test_after_letting_go_of_a_handle_the_hand_backs_out_along_its_approach() ->
     assert [e["step"] for e in steps] == ["back_out"] and steps[0]["executed"]
     back = next(e for e in trace.of_type("execute") if e["t"] > steps[0]["t"])
     np.testing.assert_allclose(back["action"][:3], [-0.12, 0.0, 0.0], atol=1e-9)
+
+
+def test_a_failed_drive_undoes_its_back_out_so_retries_do_not_stack_them() -> None:
+    @dataclasses.dataclass
+    class Facing(ToyRobot):
+        def ee_pose(self) -> np.ndarray:
+            return np.r_[self.pos, np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]
+
+    robot = Facing()
+    never = PredicateSuccess(
+        {"grasp": lambda: robot.held_mode >= 0, "open": lambda: True, "go": lambda: False}
+    )
+    segs = [
+        SegmentGoal("grasp", "grasping", target_body=7, target_geom=3, human_approach=np.r_[1, 0, 0]),
+        SegmentGoal("open", "manipulation", actions=(Action.ee([0, 0, 0.01]), Action.open_gripper())),
+        SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),  # never arrives
+    ]
+    trace = Trace()
+    cfg = ExplorationConfig(max_segment_attempts=3, num_grasp_modes=1)  # no other grasp: the drive retries
+    ex = Explorer(robot, ToyRisk(robot), never, cfg, trace=trace)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    start = robot.pos.copy()
+    res = ex.run(segs)
+    assert not res.success
+    backs = [e for e in trace.of_type("drive_hand") if e["step"] == "back_out"]
+    assert len(backs) == 3  # one per attempt of the drive
+    assert robot.pos[0] > start[0] - 0.12 - 1e-9  # never more than one back-out deep
+
+
+def test_handle_back_out_is_one_action_at_most() -> None:
+    with pytest.raises(ValueError, match="handle_back_out"):
+        ExplorationConfig(handle_back_out=0.2)

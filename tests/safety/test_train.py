@@ -212,3 +212,14 @@ def test_a_file_can_lend_only_some_scene_families(tmp_path: Path) -> None:
     assert done.train_pairs + done.heldout_pairs == 16  # only b's four episodes
     with pytest.raises(SafetyDatasetError, match="unknown scene families"):
         train_from_file([f"{a}@drawers", b], tmp_path / "y.pt", cfg, tiny_config(), progress=False)
+    from safemimic.safety.checkpoint import load_checkpoint
+
+    assert load_checkpoint(done.checkpoint).metadata["data_families"] == [["carry"], None]
+    # a file whose name holds an @ is still one file
+    odd = write_synthetic(tmp_path / "odd@2.h5", range(200, 204), pairs=4, family="carry")
+    assert split_data_spec(str(odd)) == (odd, None)
+    # one kept episode: trained on whole (nothing to hold out), not "no pairs to train on"
+    mixed = write_synthetic(tmp_path / "m.h5", [300], pairs=4, family="carry")
+    write_synthetic(mixed, range(301, 306), pairs=4, family="navigation")  # appended to the same file
+    one = train_from_file(f"{mixed}@carry", tmp_path / "o.pt", cfg, tiny_config(), progress=False)
+    assert one.train_pairs == 4 and one.heldout_pairs == 0

@@ -62,11 +62,31 @@ def test_an_open_gripper_moves_the_same_with_or_without_compliance() -> None:
     np.testing.assert_allclose(poses[0], poses[1], atol=1e-9)
 
 
-def test_snapshot_restore_keeps_the_compliance_mode() -> None:
+def test_the_yield_becomes_the_command_and_is_reported() -> None:
+    r = _holding_handle(True)
+    out = r.act(Action.ee([0.0, 0.05, 0.0]))
+    assert out.yielded > 0.01  # the hand gave way by centimetres
+    np.testing.assert_allclose(r.data.ctrl[r._arm_act], r.joint_command, atol=1e-12)
+    np.testing.assert_allclose(r.tool_pose(r.joint_command)[:3], r._ee_cmd.translation(), atol=1e-9)
+    assert out.tracking_error < 0.01  # measured against where the arm gave way
+    stiff = _holding_handle(False).act(Action.ee([0.0, 0.05, 0.0]))
+    assert stiff.yielded == 0.0
+
+
+def test_snapshot_restore_keeps_the_held_compliant_state() -> None:
+    """Holding the handle compliantly, snapshot; a branch that opens the hand and turns compliance off;
+    restored, the hand is closed on the handle again and yields as before."""
     sim = TrainingSim(SlipperyHandleScene(handle_friction=1.0))
     sim.reset(seed=0)
     sim.set_compliance(True)
+    sim.act(Action.ee(sim.data.geom("panel_handle").xpos - sim.ee_pose()[:3]))
+    sim.close_gripper()
     snap = sim.snapshot()
+    first = sim.act(Action.ee([0.0, 0.05, 0.0])).yielded
+    sim.restore(snap)
+    sim.open_gripper()
     sim.set_compliance(False)
     sim.restore(snap)
-    assert sim.compliant
+    assert sim.compliant and not sim._gripper_open
+    again = sim.act(Action.ee([0.0, 0.05, 0.0])).yielded
+    assert again > 0.01 and abs(again - first) < 0.005

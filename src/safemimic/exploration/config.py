@@ -74,7 +74,8 @@ class ExplorationConfig:
     # After letting go of a handle the open fingers still straddle it: lifting drives a finger into the
     # bar and driving away drags them along it (load_oven seed 100: 3-11x the F/T limit). The hand
     # first backs out this far along its approach (SQF-checked, as a person steps the hand back), and
-    # stays back. 0 turns it off (not in the paper).
+    # stays back once the drive succeeds (a failed drive undoes it with its own steps, so a retry backs
+    # out once more from the same place). 0 turns it off; at most 0.15 m (one action). Not in the paper.
     handle_back_out: float = 0.12  # m
     released_opening: float = 0.08  # m: a gripper opened wider counts as open (fully open: 0.09); a
     # manipulation segment whose goal held before its planned release still releases (not in the paper)
@@ -128,3 +129,10 @@ class ExplorationConfig:
             key=lambda o: (o[0] ** 2 + o[1] ** 2, o),
         )
     )
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.handle_back_out <= 0.15:
+            raise ValueError(
+                f"handle_back_out must be in [0, 0.15] m (one end-effector action), "
+                f"got {self.handle_back_out}"
+            )

@@ -418,7 +418,9 @@ class Explorer:
 
     def _explore_segment(self, seg: SegmentGoal, after_arm: bool = False) -> bool:
         """One segment's ``safe_explore``; ``after_arm``: the arm was used since the last drive (a
-        navigation segment then lifts the hand first, see ``ExplorationConfig.drive_hand_lift``)."""
+        navigation segment then lifts the hand first, see ``ExplorationConfig.drive_hand_lift``, or, after
+        letting go of a handle, backs it out along its approach, ``handle_back_out``). A failed drive
+        undoes the lift or back-out with its own steps."""
         m = self.config.num_samples
         if seg.sampler is not None:
             samples = np.asarray(seg.sampler(self.rng, m), dtype=np.float64)
@@ -429,11 +431,11 @@ class Explorer:
         self._budget_used = 0
         lift = self.config.drive_hand_lift
         mark = len(self.stack)
-        lifted = False
+        lifted = backed = False
         if seg.kind == NAVIGATION and after_arm and self._handle_held and not self._gripper_closed():
             back = self._back_out()
             if back is not None:
-                self._hand_step(back, "back_out")  # the hand stays back, whatever the drive does
+                backed = self._hand_step(back, "back_out")  # stays back after a successful drive
         elif seg.kind == NAVIGATION and after_arm and lift > 0:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
@@ -441,8 +443,8 @@ class Explorer:
             self._release_if_planned(seg)
         if ok and lifted:
             self._hand_step(Action.ee([0.0, 0.0, -lift]), "lower")  # kept up if predicted unsafe
-        elif lifted:
-            self._unwind(mark)  # only the lift is left: a failed safe_explore undid its own steps
+        elif lifted or backed:
+            self._unwind(mark)  # only the lift / back-out is left: a failed safe_explore undid its steps
         return ok
 
     def _release_if_planned(self, seg: SegmentGoal) -> None:
@@ -469,7 +471,7 @@ class Explorer:
 
     def _back_out(self) -> Action | None:
         """The hand's motion ``handle_back_out`` m back along its approach (tool z, base frame), or None
-        when turned off or the robot reports no tool pose (a toy)."""
+        when turned off or the robot reports no tool pose (a minimal stub)."""
         d = self.config.handle_back_out
         pose = getattr(self.robot, "ee_pose", None)
         if d <= 0 or pose is None:

@@ -705,11 +705,17 @@ def _attr(v: Any) -> Any:
     return v
 
 
-def read_episode_seeds(path: str | Path) -> frozenset[int]:
-    """Seeds of the committed episodes of a dataset file (empty if the file does not exist)."""
+def read_episode_seeds(path: str | Path, scene_families: Iterable[str] | None = None) -> frozenset[int]:
+    """Seeds of the committed episodes of a dataset file (empty if the file does not exist), only those
+    of ``scene_families`` when given."""
     p = Path(path)
     if not p.exists():
         return frozenset()
     with _open(p, "r") as f:
         layout = _validate(f, p, allow_extra_rows=True)
-        return frozenset(int(s) for s in f["episode_seed"][: layout.num_episodes])
+        seeds = f["episode_seed"][: layout.num_episodes]
+        if scene_families is None:
+            return frozenset(int(s) for s in seeds)
+        keep = set(scene_families)
+        fams = [_to_str(x) for x in f["scene_family"][: layout.num_episodes]]
+        return frozenset(int(s) for s, fam in zip(seeds, fams, strict=True) if fam in keep)

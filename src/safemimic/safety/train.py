@@ -319,8 +319,8 @@ class FileTrainingResult(NamedTuple):
 def split_data_spec(spec: str | Path) -> tuple[Path, tuple[str, ...] | None]:
     """``PATH`` or ``PATH@FAMILY,FAMILY``: a dataset file and the scene families to take from it (None:
     all), e.g. ``runs/sqf_data3.h5@pick_place,navigation,carry`` leaves out an older collector's
-    articulated episodes. A Path is taken whole (an ``@`` in a real file name: pass a Path)."""
-    if isinstance(spec, Path) or "@" not in spec:
+    articulated episodes. A Path, or a string naming an existing file, is taken whole."""
+    if isinstance(spec, Path) or "@" not in spec or Path(spec).is_file():
         return Path(spec), None
     path, _, fams = str(spec).rpartition("@")
     families = tuple(f.strip() for f in fams.split(",") if f.strip())
@@ -388,7 +388,7 @@ def train_from_file(
             )
     where = " + ".join(str(p) + (f"@{','.join(f)}" if f else "") for p, f in specs)
     # With a single episode there is nothing to hold out: train on all of it.
-    use_heldout = cfg.heldout_fraction > 0 and sum(len(read_episode_seeds(p)) for p in paths) >= 2
+    use_heldout = cfg.heldout_fraction > 0 and sum(len(read_episode_seeds(p, f)) for p, f in specs) >= 2
     split: Split = "train" if use_heldout else "all"
     try:
         train = SafetyDataset.concat(
@@ -401,10 +401,13 @@ def train_from_file(
         held_parts = []
         for p, f in specs:
             try:
-                held_parts.append(SafetyDataset(p, "heldout", cfg.heldout_fraction, cfg.split_seed, f))
+                part = SafetyDataset(p, "heldout", cfg.heldout_fraction, cfg.split_seed, f)
             except SafetyDatasetError:
-                if len(specs) == 1:
+                if len(specs) == 1 and f is None:
                     raise
+                continue
+            if len(part):  # the families kept from a file may have no held-out episode
+                held_parts.append(part)
         heldout = SafetyDataset.concat(held_parts) if held_parts else None
     if len(train) == 0:
         raise SafetyDatasetError(f"{where}: no pairs to train on")
@@ -443,6 +446,7 @@ def train_from_file(
         say(metrics_table(metrics))
     metadata = {
         "data": str(paths[0].resolve()) if len(paths) == 1 else [str(p.resolve()) for p in paths],
+        "data_families": [None if f is None else list(f) for _, f in specs],  # per file (PATH@FAMILY)
         "init": None if init is None else str(Path(init).resolve()),
         "data_episodes": int(train.num_episodes + (0 if heldout is None else heldout.num_episodes)),
         "heldout_used": heldout is not None,

@@ -31,7 +31,10 @@ class ActionOutcome:
 
     ``tracking_error`` is the distance between the commanded and the reached end-effector position (m)
     at the end of an arm action, the base position error for a base action; large values mean the motion
-    was blocked or unreachable. ``holding`` is whether the gripper feels an object between its pads.
+    was blocked or unreachable. While the wrist admittance holds a handle (``set_compliance``) the
+    command is where the arm gave way, so a motion the mechanism resists shows in ``yielded`` (m the
+    admittance moved the tool's commanded position during the action), not in ``tracking_error``.
+    ``holding`` is whether the gripper feels an object between its pads.
     """
 
     action: Action
@@ -39,6 +42,7 @@ class ActionOutcome:
     ik_error: float  # m, residual of the IK for the final target (0 for base/gripper actions)
     tracking_error: float
     holding: bool
+    yielded: float = 0.0
 
 
 class IKSolution(Protocol):

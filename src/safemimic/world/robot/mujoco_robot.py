@@ -55,12 +55,13 @@ class ComplianceConfig:
     leaves the drawer's axis into force (5 cm off: over the 50 N / 8 N m limits); a real arm opening doors
     runs an admittance controller on its wrist sensor and yields. Each substep the part of the sensed
     wrench beyond a dead band moves the arm's joint targets so the sensor point gives way along it
-    (velocity = excess / damping, mapped to torso + arm joints by damped least squares). It runs while the
-    gripper is closed after ``MujocoRobot.set_compliance(True)`` (the skill holding a handle asks for it,
-    as a real robot switches controllers per skill; a carried object's weight is not compensated, so it
-    stays off for pick and place). Measured at store_in_drawer seed 100's first four held states, 44
-    samples N(human step, 0.05): 36 broke the F/T limit stiff, 7 with it. Not in the paper (its robot's
-    controller is not described); ``enabled=False`` keeps the arm stiff whatever is asked."""
+    (velocity = excess / damping, mapped to torso + arm joints by damped least squares). It runs while
+    the gripper is closed (and while it opens) after ``MujocoRobot.set_compliance(True)`` (the skill
+    holding a handle asks for it, as a real robot switches controllers per skill; a carried object's
+    weight is not compensated, so it stays off for pick and place). Measured at store_in_drawer seed
+    100's first four held states, 44 samples N(human step, 0.05): 36 broke the F/T limit stiff, 7 with
+    it. Not in the paper (its robot's controller is not described); ``enabled=False`` keeps the arm stiff
+    whatever is asked."""
 
     enabled: bool = True
     force_deadband: float = 10.0  # N
@@ -134,10 +135,6 @@ class MujocoRobot:
         self._comp = np.zeros(len(self.world.arm_joints))  # (8,) joint-target offset the admittance added
         self._jac = np.zeros((6, m.nv))
         self._compliant = False  # set_compliance: the admittance runs while this and the gripper is closed
-        ranges = self.monitor.joint_ranges  # (8, 2)
-        margin = np.full(len(ranges), c.compliance.joint_margin)
-        margin[0] *= 0.1  # the torso lift is a slide (m)
-        self._comply_lo, self._comply_hi = ranges[:, 0] + margin, ranges[:, 1] - margin
         self._rng = np.random.default_rng(seed)
         self._q_cmd = np.asarray(c.home, dtype=np.float64)
         self._base_cmd = np.zeros(3)
@@ -184,7 +181,8 @@ class MujocoRobot:
         return self.observe()
 
     def observe(self, dense: bool = False) -> Observation:
-        """Sense. ``dense``: also a 4x denser depth grid in ``raw_points`` (for grasp detection)."""
+        """Sense. ``dense``: also the camera's denser depth grid (``PointCloudConfig.dense_factor`` per
+        axis) in ``raw_points`` (for grasp detection)."""
         m, d = self.model, self.data
         cloud = self.camera.capture(m, d, self.world.scene.workspace, self._rng, dense=dense)
         return Observation(
@@ -254,10 +252,10 @@ class MujocoRobot:
         t0 = self.data.time
         ik_err = 0.0
         if action.is_gripper:
-            self._do_gripper(action.gripper_command > 0)
+            yielded = self._do_gripper(action.gripper_command > 0)
             err = 0.0
         else:
-            ik_err = self._do_motion(action)
+            ik_err, yielded = self._do_motion(action)
             err = self._tracking_error(action)
         self.monitor.end()
         dur = float(self.data.time - t0)
@@ -268,6 +266,7 @@ class MujocoRobot:
             ik_error=ik_err,
             tracking_error=err,
             holding=self.monitor.grasp.body >= 0,
+            yielded=yielded,
         )
 
     def solve_ee(
@@ -345,13 +344,18 @@ class MujocoRobot:
         self._q_cmd = q.copy()
         self._ee_cmd = self.ik.forward(q)
         self._run(int(round(self.config.actions.settle / m.opt.timestep)))
-        self._absorb_compliance()
+        yielded = self._absorb_compliance()
         self.monitor.end()
         dur_s = float(d.time - t0)
         self.time_in_actions += dur_s
         err = float(np.linalg.norm(self.ee_pose()[:3] - self._ee_cmd.translation()))
         return ActionOutcome(
-            action=Action(), duration=dur_s, ik_error=0.0, tracking_error=err, holding=self.holding >= 0
+            action=Action(),
+            duration=dur_s,
+            ik_error=0.0,
+            tracking_error=err,
+            holding=self.holding >= 0,
+            yielded=yielded,
         )
 
     @property
@@ -376,6 +380,7 @@ class MujocoRobot:
         d.ctrl[m.actuator("head_2_joint").id] = tilt
         self.monitor.begin()
         self._run(int(round(duration / m.opt.timestep)))
+        self._absorb_compliance()
         self.monitor.end()
         self.time_in_actions += duration
 
@@ -393,6 +398,7 @@ class MujocoRobot:
             raise ValueError(f"hold needs a finite, non-negative duration, got {seconds}")
         self.monitor.begin()
         self._run(int(round(seconds / self.model.opt.timestep)))
+        self._absorb_compliance()
         self.monitor.end()
 
     def _tracking_error(self, action: Action) -> float:
@@ -439,21 +445,27 @@ class MujocoRobot:
         mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self._ft_site)
         jac = self._jac[:, self._arm_dof]  # (6, 8)
         dq = jac.T @ np.linalg.solve(jac @ jac.T + c.dls_damping**2 * np.eye(6), v * m.opt.timestep)
-        lo, hi = self._comply_lo, self._comply_hi
+        ranges = self.monitor.joint_ranges  # (8, 2); the margin read now: ``config`` may be replaced
+        margin = np.full(len(ranges), c.joint_margin)
+        margin[0] *= 0.1  # the torso lift is a slide (m)
+        lo, hi = ranges[:, 0] + margin, ranges[:, 1] - margin
         self._comp = np.clip(q_nom + self._comp + dq, np.minimum(lo, q_nom), np.maximum(hi, q_nom)) - q_nom
 
-    def _absorb_compliance(self) -> None:
+    def _absorb_compliance(self) -> float:
         """End of an action: what the admittance yielded becomes the command (the arm stays where it gave
-        way; the next action starts there)."""
+        way; the next action starts there). Returns how far that moved the commanded tool position (m)."""
         if not self._comp.any():
-            return
+            return 0.0
         lo, hi = self.monitor.joint_ranges[:, 0], self.monitor.joint_ranges[:, 1]
+        before = self._ee_cmd.translation()
         self._q_cmd = np.clip(self._q_cmd + self._comp, lo, hi)
         self._comp[:] = 0.0
         self.data.ctrl[self._arm_act] = self._q_cmd
         self._ee_cmd = self.ik.forward(self._q_cmd)
+        return float(np.linalg.norm(self._ee_cmd.translation() - before))
 
-    def _do_gripper(self, open_: bool) -> None:
+    def _do_gripper(self, open_: bool) -> float:
+        """Ramp the fingers open or closed; returns what the admittance yielded meanwhile (m)."""
         ac = self.config.actions
         m, d = self.model, self.data
         start = float(d.ctrl[self._finger_act[0]])
@@ -466,10 +478,11 @@ class MujocoRobot:
             d.ctrl[self._finger_act] = start + (goal - start) * si
             self._step(None)
         self._run(int(round(ac.settle / m.opt.timestep)))
-        self._absorb_compliance()
+        yielded = self._absorb_compliance()
         self._gripper_open = open_
         if not open_:
             self.monitor.on_gripper_closed(d)
+        return yielded
 
     def _arm_waypoints(self, action: Action) -> tuple[list[np.ndarray], float]:
         ac = self.config.actions
@@ -501,7 +514,8 @@ class MujocoRobot:
         )
         return qs, err
 
-    def _do_motion(self, action: Action) -> float:
+    def _do_motion(self, action: Action) -> tuple[float, float]:
+        """Run an arm and/or base motion; returns (IK residual m, what the admittance yielded m)."""
         ac = self.config.actions
         m, d = self.model, self.data
         dt = m.opt.timestep
@@ -536,5 +550,4 @@ class MujocoRobot:
             self._base_cmd = base0 + np.array([c0 * dx - s0 * dy, s0 * dx + c0 * dy, dyaw])
             d.ctrl[self._base_act] = self._base_cmd
         self._run(int(round(ac.settle / dt)))
-        self._absorb_compliance()
-        return ik_err
+        return ik_err, self._absorb_compliance()

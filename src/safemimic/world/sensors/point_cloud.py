@@ -72,12 +72,18 @@ class _RayGrid:
 class DepthCamera:
     """Casts rays from the head camera; ``capture`` returns the cropped, FPS-downsampled cloud.
 
-    ``capture(dense=True)`` casts a 4x denser grid (the real camera's full resolution is 10x the default
-    grid) for grasp detection on small objects; the networks' cloud uses the default grid.
+    ``capture(dense=True)`` casts a grid ``dense_factor`` times denser per axis (default 2: 4x the rays;
+    the real camera's full resolution is 10x the default grid per axis) for grasp detection on small
+    objects; the networks' cloud uses the default grid.
     """
 
     def __init__(self, model: mujoco.MjModel, config: PointCloudConfig | None = None) -> None:
         self.config = c = config or PointCloudConfig()
+        if c.width < 1 or c.height < 1 or c.dense_factor < 1:
+            raise ValueError(
+                f"the ray grid needs width, height and dense_factor >= 1, got {c.width}, {c.height}, "
+                f"{c.dense_factor}"
+            )
         fig = load_figures()
         self.min_depth = c.min_depth if c.min_depth is not None else fig.camera_depth_range[0]
         self.max_depth = c.max_depth if c.max_depth is not None else fig.camera_depth_range[1]
