@@ -43,6 +43,7 @@ from safemimic.world.action import (
     clip_to_limits,
 )
 from safemimic.world.failure_mode import FailureMode
+from safemimic.world.frames import quat_to_matrix
 from safemimic.world.observation import Observation
 from safemimic.world.robot.interface import JointState, Robot
 
@@ -476,10 +477,7 @@ class Explorer:
         pose = getattr(self.robot, "ee_pose", None)
         if d <= 0 or pose is None:
             return None
-        q = np.asarray(pose()[3:], dtype=np.float64)  # wxyz
-        m = np.zeros(9)
-        mujoco.mju_quat2Mat(m, q)
-        return Action.ee(-d * m.reshape(3, 3)[:, 2])
+        return Action.ee(-d * quat_to_matrix(pose()[3:])[:, 2])
 
     def _hand_step(self, a: Action, what: str) -> bool:
         """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""

@@ -20,6 +20,7 @@ import kmedoids
 import mujoco
 import numpy as np
 
+from safemimic.world.frames import quat_to_matrix
 from safemimic.world.observation import Observation
 
 
@@ -32,9 +33,7 @@ class GraspCandidate:
 
     @property
     def rotation(self) -> np.ndarray:
-        m = np.zeros(9)
-        mujoco.mju_quat2Mat(m, np.asarray(self.pose[3:], dtype=np.float64))
-        return m.reshape(3, 3)
+        return quat_to_matrix(self.pose[3:])
 
     @property
     def approach(self) -> np.ndarray:
@@ -319,9 +318,7 @@ def _fit_between_pads(ly: np.ndarray, max_width: float) -> tuple[float, float] |
 def hand_hits(points: np.ndarray, pose: np.ndarray, c: GraspSamplerConfig, margin: float) -> bool:
     """Whether any of ``points`` (P, 3, base frame) lies in the open hand at tool ``pose`` (7,): the two
     fingers, the palm and the wrist (the sampler's hand geometry, grown by ``margin`` m)."""
-    rot = np.zeros(9)
-    mujoco.mju_quat2Mat(rot, np.asarray(pose[3:], dtype=np.float64))
-    q = (points - pose[:3]) @ rot.reshape(3, 3)  # (P, 3) in the tool frame
+    q = (points - pose[:3]) @ quat_to_matrix(pose[3:])  # (P, 3) in the tool frame
     ax, ay, z = np.abs(q[:, 0]), np.abs(q[:, 1]), q[:, 2]
     open_half = c.max_width / 2 + 0.005
     fingers = (ax < c.pad_half_width + margin) & (ay > open_half - 0.005 - margin)

@@ -48,7 +48,7 @@ from safemimic.world.action import (
     Action,
     clip_to_limits,
 )
-from safemimic.world.frames import base_rotation, world_to_base
+from safemimic.world.frames import base_rotation, quat_to_matrix, world_to_base
 from safemimic.world.robot.training_sim import TrainingSim
 
 
@@ -222,12 +222,6 @@ def quat_of(r: np.ndarray) -> np.ndarray:
     return q
 
 
-def mat_of(q: np.ndarray) -> np.ndarray:
-    m = np.zeros(9)
-    mujoco.mju_quat2Mat(m, np.asarray(q, dtype=np.float64))
-    return m.reshape(3, 3)
-
-
 def tool_frame(approach: np.ndarray, closing: np.ndarray, current: np.ndarray) -> np.ndarray:
     """(3, 3) tool rotation with z = ``approach`` and y = ``closing`` (sign of y chosen closest to
     ``current`` (3, 3), since the parallel gripper is symmetric)."""
@@ -293,7 +287,7 @@ class ScriptedPlanner(ABC):
     def command(self) -> tuple[np.ndarray, np.ndarray]:
         """Commanded tool position (3,) and rotation (3, 3), base frame."""
         c = self.sim.ee_command()
-        return c[:3], mat_of(c[3:])
+        return c[:3], quat_to_matrix(c[3:])
 
     def at(self, p: np.ndarray, r: np.ndarray) -> bool:
         cp, cr = self.command()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 
@@ -16,3 +17,10 @@ def world_to_base(points: np.ndarray, base_pose: np.ndarray) -> np.ndarray:
     x, y, yaw = (float(v) for v in base_pose)
     rel = np.asarray(points, dtype=np.float64) - np.array([x, y, 0.0])
     return rel @ base_rotation(yaw)  # row vectors: R^T p
+
+
+def quat_to_matrix(q: np.ndarray | tuple[float, ...] | list[float]) -> np.ndarray:
+    """(3, 3) rotation of a unit quaternion (4,) wxyz (MuJoCo's order; not normalised here)."""
+    m = np.zeros(9)
+    mujoco.mju_quat2Mat(m, np.asarray(q, dtype=np.float64))
+    return m.reshape(3, 3)

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from safemimic.world.frames import quat_to_matrix
 from safemimic.world.robot.figures import RobotFigures, load_figures
 
 ROBOT_GROUP = 2  # geom group of every robot geom: rays of the depth camera skip it
@@ -50,12 +51,6 @@ class TiagoConfig:
     base_yaw_kv: float = 1000.0
     base_forcerange: float = 400.0  # N: a blocked base pushes with at most this force
     gravity_compensation: bool = True  # arm/torso controllers of TIAGo compensate gravity
-
-
-def _quat_to_mat(q: tuple[float, float, float, float]) -> np.ndarray:
-    m = np.zeros(9)
-    mujoco.mju_quat2Mat(m, np.asarray(q, dtype=np.float64))
-    return m.reshape(3, 3)
 
 
 def quat_from_axes(x: np.ndarray | list[float], y: np.ndarray | list[float]) -> list[float]:
@@ -278,7 +273,7 @@ def _add_geoms(
             # Finger frames (figures' quaternion): finger -y is the arm_7 approach axis (away from the
             # wrist); the slide axis of each finger points away from the centre line, so at q = 0 the
             # inner faces of the two pads meet. Pad: the last 5 cm of a 17 cm finger, 1 cm thick.
-            mat = _quat_to_mat(fig.body(fb.name).quat)
+            mat = quat_to_matrix(fig.body(fb.name).quat)
             outward = 0.006 * np.asarray(fig.joint(f"gripper_{side}_{finger}_finger_joint").axis)
             along = mat.T @ np.array([0, 0, sgn])  # approach direction in the finger frame
             _geom(
