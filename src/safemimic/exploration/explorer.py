@@ -48,6 +48,8 @@ from safemimic.world.observation import Observation
 from safemimic.world.robot.interface import JointState, Robot
 
 NAVIGATION, GRASPING, MANIPULATION = "navigation", "grasping", "manipulation"
+# The heads read for opening the gripper on a handle (``Explorer._q_safe``): all but these two.
+_READ_LETTING_GO = [int(m) for m in FailureMode if m not in (FailureMode.GRASP_LOSS, FailureMode.OBJECT_DROP)]
 
 
 @dataclass(frozen=True)
@@ -743,10 +745,7 @@ class Explorer:
         if self._handle_held and risks.shape[1] == len(FailureMode):
             letting_go = actions[:, 9] > 0  # the gripper entry: +1 opens
             if letting_go.any():
-                kept = [
-                    int(m) for m in FailureMode if m not in (FailureMode.GRASP_LOSS, FailureMode.OBJECT_DROP)
-                ]
-                q[letting_go] = risks[letting_go][:, kept].max(axis=1)
+                q[letting_go] = risks[letting_go][:, _READ_LETTING_GO].max(axis=1)
         return q
 
     def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:

@@ -131,17 +131,16 @@ class ArmIK:
         self.frame_task.set_target(target)
         posture = self.configuration.q.copy()
         min_iters = 0
-        cost = self._posture_cost
         if cfg.limit_avoidance > 0 and avoid_limits:
             q = posture[self.qpos_ids]
             inside = np.clip(q, self._ranges[:, 0] + self._avoid, self._ranges[:, 1] - self._avoid)
             near = inside != q
             if near.any():
                 posture[self.qpos_ids] = inside
-                cost = cost.copy()
+                cost = self._posture_cost.copy()
                 cost[self._dofs[near]] = self._avoid_cost[near]
                 min_iters = cfg.limit_avoidance_iters
-        self.posture_task.set_cost(cost)
+                self.posture_task.set_cost(cost)  # back to the plain cost below, after min_iters
         self.posture_task.set_target(posture)
         it = 0
         pe, oe = pose_error(self.configuration.get_transform_frame_to_world(self.site, "site"), target)
@@ -163,6 +162,8 @@ class ArmIK:
             )
             self.configuration.integrate_inplace(vel, 1.0)
             pe, oe = pose_error(self.configuration.get_transform_frame_to_world(self.site, "site"), target)
+        if min_iters and it <= min_iters:  # max_iters ran out first: leave the plain cost for the next
+            self.posture_task.set_cost(self._posture_cost)
         return IKResult(
             q=self.configuration.q[self.qpos_ids].copy(),
             position_error=pe,

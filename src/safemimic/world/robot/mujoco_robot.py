@@ -135,6 +135,7 @@ class MujocoRobot:
         self._comp = np.zeros(len(self.world.arm_joints))  # (8,) joint-target offset the admittance added
         self._jac = np.zeros((6, m.nv))
         self._compliant = False  # set_compliance: the admittance runs while this and the gripper is closed
+        self._comply_lo, self._comply_hi = self.monitor.joint_ranges.T.copy()  # (8,) each, set_compliance
         self._rng = np.random.default_rng(seed)
         self._q_cmd = np.asarray(c.home, dtype=np.float64)
         self._base_cmd = np.zeros(3)
@@ -386,8 +387,14 @@ class MujocoRobot:
 
     def set_compliance(self, on: bool) -> None:
         """Ask for the wrist admittance (:class:`ComplianceConfig`) whenever the gripper is closed from now
-        on (True: holding a handle), or for the stiff arm (False). Takes effect at the next substep."""
+        on (True: holding a handle), or for the stiff arm (False). Takes effect at the next substep; the
+        yield's joint margins are read from ``config.compliance`` here (``config`` may have been replaced
+        since construction), not at every substep."""
         self._compliant = bool(on)
+        ranges = self.monitor.joint_ranges  # (8, 2)
+        margin = np.full(len(ranges), self.config.compliance.joint_margin)
+        margin[0] *= 0.1  # the torso lift is a slide (m)
+        self._comply_lo, self._comply_hi = ranges[:, 0] + margin, ranges[:, 1] - margin
 
     @property
     def compliant(self) -> bool:
@@ -445,10 +452,7 @@ class MujocoRobot:
         mujoco.mj_jacSite(m, d, self._jac[:3], self._jac[3:], self._ft_site)
         jac = self._jac[:, self._arm_dof]  # (6, 8)
         dq = jac.T @ np.linalg.solve(jac @ jac.T + c.dls_damping**2 * np.eye(6), v * m.opt.timestep)
-        ranges = self.monitor.joint_ranges  # (8, 2); the margin read now: ``config`` may be replaced
-        margin = np.full(len(ranges), c.joint_margin)
-        margin[0] *= 0.1  # the torso lift is a slide (m)
-        lo, hi = ranges[:, 0] + margin, ranges[:, 1] - margin
+        lo, hi = self._comply_lo, self._comply_hi
         self._comp = np.clip(q_nom + self._comp + dq, np.minimum(lo, q_nom), np.maximum(hi, q_nom)) - q_nom
 
     def _absorb_compliance(self) -> float:
