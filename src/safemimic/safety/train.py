@@ -66,6 +66,12 @@ class TrainConfig:
     # the others (the K networks share no parameter). Empty: all (not in the paper).
     modes: tuple[str, ...] = ()
 
+    @property
+    def trained_modes(self) -> np.ndarray:
+        """(K,) bool in ``FailureMode`` order: the networks this training updates (``modes`` empty:
+        all); the rule ``train_from_file`` checks early and ``train_ensemble`` applies."""
+        return np.array([not self.modes or name in self.modes for name in failure_mode_names()])
+
     def __post_init__(self) -> None:
         known = failure_mode_names()
         unknown = [m for m in self.modes if m not in known]
@@ -239,8 +245,7 @@ def train_ensemble(
         raise ValueError(f"dataset has {train.labels.shape[1]} label columns, the ensemble {k} networks")
     rate = train.positive_rate()
     weights_np = class_weights(rate, cfg.class_weighting, cfg.max_class_weight_ratio)
-    names = failure_mode_names()
-    trained = np.array([not cfg.modes or names[i] in cfg.modes for i in range(k)])  # (K,)
+    trained = cfg.trained_modes  # (K,)
     if not trained.all():
         if init is None:
             raise ValueError(
@@ -358,7 +363,7 @@ def train_from_file(
     cfg = config or TrainConfig()
     start: SafetyEnsemble | None = None
     start_weights = None
-    partial = bool(cfg.modes) and set(cfg.modes) != set(failure_mode_names())
+    partial = not cfg.trained_modes.all()
     if partial and init is None:
         raise SafetyDatasetError("training only some modes' networks (--modes) fine-tunes: give --init CKPT")
     if init is not None:
