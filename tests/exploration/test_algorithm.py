@@ -1,12 +1,14 @@
 """Algorithm 1 on toy problems with known safe paths."""
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import pytest
 
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
 from safemimic.exploration.explorer import sample_around
+from safemimic.exploration.success import ready_name
 from safemimic.world.action import Action
 from safemimic.world.robot.interface import ActionOutcome, JointState
 from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
@@ -93,6 +95,66 @@ def test_budget_forces_grasp_switch() -> None:
     assert res.success and robot.held_mode == 2
     assert res.grasp_switches == 2
     assert res.backtracks >= 50
+
+
+class _OneHoldingGrasp(ToyRobot):
+    """A toy whose grasp modes other than 0 miss (the gripper closes on nothing)."""
+
+    def act(self, action: Action) -> ActionOutcome:
+        if action.is_gripper and action.gripper_command < 0 and round(float(self.joints[0])) != 0:
+            self.gripper_closed = True
+            return ActionOutcome(action, 0.5, 0.0, 0.0, False)
+        return super().act(action)
+
+
+def test_a_stage_undone_by_the_backtrack_to_the_grasp_still_counts_as_reached() -> None:
+    """Mode 0 is grasped, its lift fails, the run backtracks to the grasp and no other mode is
+    holds: the grasp was reached (the benchmark's accumulated success counts it) but is not held."""
+    robot = _OneHoldingGrasp()
+    goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0, "lift": lambda: robot.held_mode == 2})
+    segs = [
+        SegmentGoal("grasp", "grasping", target_body=7),
+        SegmentGoal("lift", "manipulation", actions=(Action.ee([0, 0, 0.03]),)),
+    ]
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(num_samples=2), trace=trace)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    res = ex.run(segs)
+    assert "grasp" in [e["to"] for e in trace.of_type("backtrack")]
+    assert not res.success and res.stage_success == [False, False] and robot.held_mode == -1
+    assert [(o.success, o.reached) for o in res.segments] == [(False, True), (False, False)]
+
+
+def test_a_release_where_the_goal_would_not_hold_is_refused() -> None:
+    """Letting go of a carried object cannot be undone by closing the gripper again: the candidate that
+    opens the hand short of the target is refused (traced), the one that first moves over it runs; a
+    detector with no pre-release question for the goal (or the check off) lets both go."""
+    seqs = np.zeros((2, 2, 10))
+    seqs[0, 0, 9] = 1.0  # let go here (x = 0), then nothing
+    seqs[1, 0, 0], seqs[1, 1, 9] = 0.1, 1.0  # over the target (x = 0.1), then let go
+    for check, ask, x_released in ((True, True, 0.1), (False, True, 0.0), (True, False, 0.0)):
+        robot = ToyRobot(gripper_closed=True, held_mode=0)
+        released_at: list[float] = []
+        orig = robot.act
+
+        def act(a: Action, robot: ToyRobot = robot, orig: Any = orig, log: list[float] = released_at) -> Any:
+            if a.is_gripper and a.gripper_command > 0:
+                log.append(float(robot.pos[0]))
+            return orig(a)
+
+        robot.act = act  # type: ignore[method-assign]
+        preds = {"place": lambda robot=robot: not robot.gripper_closed and robot.pos[0] >= 0.09}
+        if ask:
+            preds[ready_name("place")] = lambda robot=robot: robot.pos[0] >= 0.09
+        seg = SegmentGoal("place", "manipulation", sampler=lambda rng, m: seqs)
+        trace = Trace()
+        cfg = ExplorationConfig(release_check=check, risk_tie=0.0)
+        Explorer(robot, ToyRisk(robot), PredicateSuccess(preds), cfg, trace=trace).run([seg])
+        refused = [
+            c for e in trace.of_type("candidates") for c in e["candidates"] if c.get("release_refused")
+        ]
+        assert released_at[0] == pytest.approx(x_released)
+        assert len(refused) == (1 if check and ask else 0)
 
 
 def test_gives_up_when_nothing_is_safe() -> None:

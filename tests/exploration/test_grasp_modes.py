@@ -122,6 +122,19 @@ def test_modes_put_the_human_like_grasp_first() -> None:
     assert modes[0].approach @ human > 0.95
 
 
+def test_modes_come_from_the_kept_candidates_unless_none_is_kept() -> None:
+    """With a reachability filter that keeps only horizontal approaches every mode is horizontal, and
+    the human's top-down grasp is represented by the closest kept one; one that keeps none is ignored."""
+    box = _box_surface((0.6, 0.0, 0.65), (0.025, 0.025, 0.05), 0.005)
+    obs, human = _obs(box, _table(0.6)), np.array([0.0, 0.0, -1.0])
+    modes = GraspModeSampler().modes(obs, TARGET, human, k=3, keep=lambda g: abs(g.approach[2]) < 0.5)
+    assert len(modes) == 3 and all(abs(g.approach[2]) < 0.5 for g in modes)
+    unfiltered = GraspModeSampler().modes(obs, TARGET, human, k=3)
+    assert [
+        g.pose.tolist() for g in GraspModeSampler().modes(obs, TARGET, human, k=3, keep=lambda g: False)
+    ] == [g.pose.tolist() for g in unfiltered]
+
+
 def test_flipped_grasp_is_the_same_parallel_jaw_grasp() -> None:
     g = GraspCandidate(np.r_[0.6, 0.1, 0.7, 0.5, 0.5, -0.5, 0.5], 1.0)
     f = GraspCandidate(flipped(g.pose), 1.0)

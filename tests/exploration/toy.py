@@ -6,6 +6,7 @@ The state is the tool position (3,) and which grasp mode is held. ``ToyRisk`` kn
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -126,9 +127,10 @@ class ToyGrasps:
         human_approach: np.ndarray | None,
         k: int = 3,
         target_geom: int = -1,
+        keep: Callable[[GraspCandidate], bool] | None = None,
     ) -> list:
         out = []
         for i in range(k):
             q = np.array([1.0, 0.0, 0.0, 0.0])
             out.append(GraspCandidate(pose=np.r_[0.1 * i, 0.0, 0.0, q], score=1.0 - 0.1 * i))
-        return out
+        return [g for g in out if keep is None or keep(g)] or out

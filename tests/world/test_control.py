@@ -136,3 +136,19 @@ def test_limit_avoidance_turns_joints_from_their_range_ends_in_the_null_space() 
         else:
             assert qs[7] < q[7] - 0.05  # measured 2.084 -> 1.96 rad
             assert np.all(qs <= ik._ranges[:, 1] + 1e-9) and np.all(qs >= ik._ranges[:, 0] - 1e-9)
+
+
+def test_plan_motion_moves_nothing_and_predicts_the_encoders(free_robot: MujocoRobot) -> None:
+    """The planned joint path starts at the encoders' reading and ends where they read after the action
+    (within the prediction error the kinematic check's buffer allows); planning moves nothing."""
+    r = free_robot
+    a = Action.ee([0.05, -0.04, 0.06], [0.0, 0.1, 0.0])
+    q0, cmd0 = r.data.qpos.copy(), r.ee_command()
+    p = r.plan_motion(a)
+    np.testing.assert_array_equal(r.data.qpos, q0)
+    np.testing.assert_array_equal(r.ee_command(), cmd0)
+    assert p.joints.shape[1] == 8 and p.joints.shape[0] >= 2 and p.ranges.shape == (8, 2)
+    np.testing.assert_allclose(p.joints[0], r.data.qpos[r._arm_q], atol=1e-12)
+    r.act(a)
+    assert np.max(np.abs(r.data.qpos[r._arm_q] - p.joints[-1])) < 0.01
+    assert r.plan_motion(Action.base(0.1, 0.0, 0.0)).joints.shape == (1, 8)

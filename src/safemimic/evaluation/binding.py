@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from safemimic.exploration.explorer import GRASPING, SegmentGoal
-from safemimic.exploration.success import PredicateSuccess
+from safemimic.exploration.success import PredicateSuccess, ready_name
 from safemimic.translation.plan import Plan
 from safemimic.world.robot.mujoco_robot import MujocoRobot
 
@@ -138,6 +138,9 @@ def bind(
                 + ("checked with a generic predicate" if pred is not None else "it can never succeed")
             )
         preds[name] = _never if pred is None else (lambda p=pred: bool(p.check(robot)))
+        ready = pred.before_release() if pred is not None else None
+        if ready is not None:  # a place: the question asked before letting go
+            preds[ready_name(name)] = lambda p=ready: bool(p.check(robot))
         index.append(match)
         target, target_geom, approach = -1, -1, None
         if ps.segment.type.value == GRASPING and objects:

@@ -40,7 +40,9 @@ class TrialResult:
     method: str
     seed: int
     stage_names: list[str]
-    stage_success: list[bool]  # accumulated, over the task's own segments
+    # accumulated, over the task's own segments: the furthest stage the run reached (a stage achieved
+    # and later undone by a backtrack to the grasp still counts; final_success needs every stage held)
+    stage_success: list[bool]
     final_success: bool
     executed_actions: int
     unsafe_actions: int
@@ -63,12 +65,13 @@ class TrialResult:
 
 
 def task_stages(trial: Trial, outcomes: list[SegmentOutcome]) -> list[bool]:
-    """Accumulated success over the task's segments from the planned segments' outcomes."""
+    """Accumulated success over the task's segments from the planned segments' outcomes: the stages the
+    run reached, in order (``SegmentOutcome.reached``: achieved at some point, with all before it)."""
     n = len(list(trial.task.segments()))
     reached = [False] * n
     for k, o in enumerate(outcomes):
         j = trial.task_index[k] if k < len(trial.task_index) else -1
-        if j >= 0 and o.success:
+        if j >= 0 and o.reached:
             reached[j] = True
     acc, ok = [], True
     for r in reached:
@@ -85,7 +88,11 @@ class DirectExecutor(Explorer):
         # The plan as parsed, the grasp's steps as they were before SafeMimic's recoveries: no
         # sensed-failure reflex (the human resets), one base repositioning, no transit without the rise.
         self.config = replace(
-            self.config, sensed_failure_reflex=False, grasp_base_tries=1, transit_without_rise=False
+            self.config,
+            sensed_failure_reflex=False,
+            grasp_base_tries=1,
+            transit_without_rise=False,
+            kinematic_check=use_sqf and self.config.kinematic_check,  # part of the safety layer
         )
         self.monitor = monitor
         self.use_sqf = use_sqf
@@ -118,7 +125,7 @@ class DirectExecutor(Explorer):
                 for a in seg.actions:
                     if self.use_sqf:
                         _, q = self._action_risk(a)
-                        if q > self.config.epsilon:
+                        if q > self.config.epsilon or self._kinematic_veto(a):
                             self.skipped += 1
                             continue
                     self._do_action(a)
@@ -158,11 +165,14 @@ def run_method(
         model = risk if method == "safemimic" else ZeroRisk()
         if method == "safemimic" and risk is None:
             raise ValueError("safemimic needs a safety model: train one with `safemimic train-sqf`")
+        cfg = config or ExplorationConfig()
+        if method == "explore_no_sqf":  # no safety layer at all: neither the SQF nor the kinematic check
+            cfg = replace(cfg, kinematic_check=False)
         ex = Explorer(
             trial.robot,
             model,
             trial.success,
-            config,
+            cfg,
             seed=seed,
             trace=trace,
             observer=monitor,
@@ -199,7 +209,7 @@ def run_method(
         seed=seed,
         stage_names=names,
         stage_success=stages,
-        final_success=bool(stages and stages[-1]),
+        final_success=bool(stages and stages[-1] and res.success),
         executed_actions=monitor.executed,
         unsafe_actions=monitor.unsafe,
         interventions=interventions,

@@ -12,6 +12,11 @@ class ExplorationConfig:
     num_samples: int = 8  # m, action sequences sampled per segment (not given in the paper)
     max_actions_per_mode: int = 50  # actions without success before backtracking to the grasp segment
     num_grasp_modes: int = 3  # grasp candidates clustered with K-medoids into this many modes
+    # Only the grasp candidates the arm reaches from where the base stands (IK from the present posture,
+    # with ``grasp_joint_margin``; all of them if it reaches none) are clustered (ours, not in the paper):
+    # shelving seed 300 had 61 of 599 candidates from the front (the side grasp its gap needs) and no
+    # mode among them; its third mode came from the left, out of the right arm's reach.
+    grasp_reach_filter: bool = True
     max_segment_attempts: int = 2  # resampled attempts of a segment with no grasp to fall back to
     check_success_every_action: bool = False  # the pseudocode checks success at trajectory ends only; True
     # also checks after every manipulation action and stops as soon as the goal holds (this leaves the arm
@@ -117,6 +122,24 @@ class ExplorationConfig:
     # 100-103. Where no arm motion moves the joint out each action is still undone, and the undo is a
     # joint-limit event too.
     sensed_joint_rest: bool = True
+    # Kinematic joint-limit check (ours, not in the paper; exploration/kinematic_check.py): an arm action
+    # whose joint path, as the controller's IK plans it from here (nothing moves), takes a torso/arm joint
+    # into the reflex's zone (``sensed_joint_margin``) plus ``kinematic_buffer`` for the prediction's error
+    # (measured 5-9 mrad against the encoders) is not executed: explored candidates are skipped (traced
+    # as ``kinematic``), the drive's hand steps, the late release and the grasp's checked steps count as
+    # predicted unsafe. The paper's proprioception (end-effector pose, F/T) does not show the joints, and
+    # the joint-limit Q-function missed most joint-limit events (unseen seeds: 170 of 312 unsafe actions).
+    # The baselines without the SQF run without it.
+    kinematic_check: bool = True
+    kinematic_buffer: float = 0.01  # rad (m for the torso lift)
+    # Release check (ours, not in the paper): in a manipulation segment, an explored candidate that opens
+    # the gripper on a carried object (not a handle) is executed only if the success detector says that
+    # letting go now reaches the segment's goal (``success.ready_name``: the object in, or up to 10 cm
+    # above, its target region; a VLM is asked the same). A release is the one action whose inverse does
+    # not undo it: a closed gripper does not pick the fallen object up again (shelving seed 300: the
+    # item let go beside the shelf fell to the floor, and the backtrack to the other grasp modes found it
+    # there, out of reach). Goals the detector has no such question for are not checked.
+    release_check: bool = True
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
     # A base repositioning predicted unsafe or sensed failing (the reflex; undone) gives way to the next
@@ -131,6 +154,8 @@ class ExplorationConfig:
     )
 
     def __post_init__(self) -> None:
+        if self.kinematic_buffer < 0:
+            raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")
         if not 0.0 <= self.handle_back_out <= 0.15:
             raise ValueError(
                 f"handle_back_out must be in [0, 0.15] m (one end-effector action), "

@@ -34,8 +34,9 @@ from safemimic.exploration.grasp_modes import (
     thicken,
     voxel_thin,
 )
+from safemimic.exploration.kinematic_check import KinematicCheck
 from safemimic.exploration.risk import RiskModel, ZeroRisk
-from safemimic.exploration.success import SuccessDetector
+from safemimic.exploration.success import SuccessDetector, ready_name
 from safemimic.exploration.trace import Trace
 from safemimic.world.action import (
     ACTION_DIM,
@@ -81,9 +82,15 @@ class SegmentGoal:
 @dataclass
 class SegmentOutcome:
     name: str
-    success: bool
+    success: bool  # achieved at the end of the run
     actions: int  # executed in this segment's final attempt, inverses included
     grasp_mode: int = -1
+    # achieved at some point of the run (with every segment before it): a later segment's backtrack to
+    # the grasp may have undone it since
+    reached: bool = False
+
+    def __post_init__(self) -> None:
+        self.reached = self.reached or self.success
 
 
 @dataclass
@@ -234,6 +241,7 @@ class Explorer:
         self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _next_grasp
         self._reach_offset = 0  # set by _reach_grasp: where the next base offset search begins
         self._handle_held = False  # the last grasp segment took a handle (``_hold_mode``)
+        self._kinematic = KinematicCheck(robot)
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(self, kind: str, action: Action | None, inverse: bool, q_safe: float | None) -> None:
@@ -331,6 +339,27 @@ class Explorer:
             return f"wrist wrench in F/T bin {int(ft_bin)}"
         return ""
 
+    def _kinematic_veto(self, action: np.ndarray | Action) -> str:
+        """Why the robot's own kinematics veto ``action`` ("" if they do not, or the check is off; see
+        ``ExplorationConfig.kinematic_check``)."""
+        c = self.config
+        if not c.kinematic_check:
+            return ""
+        return self._kinematic.veto(action, c.sensed_joint_margin + c.kinematic_buffer)
+
+    def _release_refused(self, seg: SegmentGoal, action: np.ndarray) -> bool:
+        """Whether the (10,) ``action`` lets go of a carried object where the success detector says the
+        segment's goal would not be reached (``ExplorationConfig.release_check``)."""
+        if not (self.config.release_check and seg.kind == MANIPULATION and action[9] > 0):
+            return False
+        if self._handle_held or not self._gripper_closed():
+            return False
+        name = ready_name(seg.name)
+        knows = getattr(self.success, "knows", None)
+        if knows is not None and not knows(name):
+            return False
+        return not bool(self.success.check(name, self.robot))
+
     def _sensed_before(self, state: np.ndarray, action: np.ndarray) -> bool:
         """Whether ``action`` (10,) from ``state`` (6,) repeats one the reflex undid, with this grasp."""
         c = self.config
@@ -382,11 +411,18 @@ class Explorer:
         )
         if self.recorder is not None:
             self.recorder.on_candidates(ev_c, obs)
-        for i in order:
+        for pos, i in enumerate(order):
             if q[i] > eps:
                 continue  # filtered (the tie order is not a strict risk sort: a safe one may follow)
             if known[i]:
                 continue  # sensed failing from here before (see ExplorationConfig)
+            veto = self._kinematic_veto(cands[i])  # planned only for candidates reached: ~3 ms each
+            if veto:
+                ev_c["candidates"][pos]["kinematic"] = veto
+                continue
+            if self._release_refused(seg, cands[i]):
+                ev_c["candidates"][pos]["release_refused"] = True  # the object is not over its target
+                continue
             if self._budget_used >= self.config.max_actions_per_mode:
                 raise _Abort()
             self.explored += 1
@@ -493,9 +529,13 @@ class Explorer:
         not read by the reflex: undoing a release would close the hand on the handle again."""
         risks, risk = self._action_risk(a)
         ok = risk <= self.config.epsilon
+        veto = self._kinematic_veto(a) if ok else ""
+        ok = ok and not veto
         ev = self.trace.add(
             event, segment=self._segment, **fields, risks=risks.tolist(), q_safe=risk, executed=ok
         )
+        if veto:
+            ev["kinematic"] = veto
         if ok and a.is_gripper:
             self._do_action(a, risk, count=False)
         elif ok:
@@ -517,14 +557,25 @@ class Explorer:
     # -- grasping -------------------------------------------------------------------------------------
     def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
         obs = self._grasp_view(seg)
+        keep = self._reachable if self.config.grasp_reach_filter else None
         modes = self.grasp_sampler.modes(
-            obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes, seg.target_geom
+            obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes, seg.target_geom, keep
         )
         if seg.grasp_prior is not None:
             prior = seg.grasp_prior(obs)
             if prior is not None:
                 modes = [prior] + modes
         return modes
+
+    def _reachable(self, g: GraspCandidate) -> bool:
+        """Whether the arm reaches grasp ``g`` (or its half-turn twin) from where the base stands, with
+        ``grasp_joint_margin``: IK warm-started from the present posture only (~30 ms), so a few
+        reachable grasps may be missed; a robot without a solver reaches everything."""
+        solve = getattr(self.robot, "solve_ee", None)
+        if solve is None:
+            return True
+        margin = self.config.grasp_joint_margin
+        return any(solve(p, num_seeds=0, min_margin=margin) is not None for p in (g.pose, flipped(g.pose)))
 
     def _grasp_view(self, seg: SegmentGoal) -> Observation:
         """A dense observation for grasp detection; if the target is barely in view, the head pans over
@@ -757,6 +808,11 @@ class Explorer:
             ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
             ev["risks"] = risks.tolist()  # per mode, of the step predicted unsafe
             return False
+        veto = self._kinematic_veto(a)
+        if veto:
+            ev["result"] = f"{what} vetoed by the kinematic check ({veto})"
+            ev["vetoed"] = veto  # nothing executed (unlike a sensed failure)
+            return False
         sensed = self._reflexive(a, risk)
         if sensed:
             ev["result"] = f"{what} sensed failing ({sensed})"  # the caller unwinds it with the rest
@@ -773,9 +829,9 @@ class Explorer:
         repositioning predicted unsafe or sensed failing (undone) gives way to the next base offset that
         reaches the grasp, up to ``grasp_base_tries`` repositionings; a rise predicted unsafe gives way to
         the straight-line transit from where the hand is (``transit_without_rise``). If the descent or
-        approach drove a joint into its limit (sensed), ``_twin_retry`` is set to the grasp's half-turn
-        twin, which turns the wrist the other way (not with ``twins=False``, which plans ``g.pose``
-        only)."""
+        approach drove a joint into its limit (sensed, or vetoed by the kinematic check),
+        ``_twin_retry`` is set to the grasp's half-turn twin, which turns the wrist the other way (not
+        with ``twins=False``, which plans ``g.pose`` only)."""
         self._grasp_epoch += 1
         self._twin_retry = None
         ev = self.trace.add(
@@ -843,7 +899,7 @@ class Explorer:
         for k, a in enumerate(steps):
             what = "descent" if lift > 0 and k == 0 else f"approach step {k + 1 - (lift > 0)}/{n}"
             if not self._checked(a, what, ev):
-                if twins and self._sensed_kind == "joint_limit":
+                if twins and (self._sensed_kind == "joint_limit" or "vetoed" in ev):
                     self._twin_retry = twin
                 return False
         out = self._do_action(Action.close_gripper(), count=False)
@@ -892,6 +948,7 @@ class Explorer:
         done = [False] * n
         outcomes: list[SegmentOutcome] = [SegmentOutcome(s.name, False, 0) for s in segments]
         grasp: _GraspContext | None = None
+        reached = [False] * n  # segments achieved at some point (in order: all before were achieved then)
         attempts = [0] * n
         i = 0
         stopped = ""
@@ -907,7 +964,7 @@ class Explorer:
                         stopped = f"no grasp mode of {seg.name} worked"
                         break
                     grasp = ctx
-                    done[i] = True
+                    done[i] = reached[i] = True
                     outcomes[i] = SegmentOutcome(seg.name, True, self._segment_actions, ctx.tried - 1)
                     i += 1
                     continue
@@ -921,7 +978,7 @@ class Explorer:
                 outcomes[i] = SegmentOutcome(seg.name, ok, self._segment_actions)
                 self.trace.add("segment", segment=i, name=seg.name, success=ok, actions=self._segment_actions)
                 if ok:
-                    done[i] = True
+                    done[i] = reached[i] = True
                     i += 1
                     continue
                 if grasp is not None and grasp.modes:
@@ -954,6 +1011,8 @@ class Explorer:
         for d in done:
             ok_so_far = ok_so_far and d
             stage.append(ok_so_far)
+        for o, r in zip(outcomes, reached, strict=True):
+            o.reached = o.reached or r
         return ExplorationResult(
             success=all(done),
             stage_success=stage,

@@ -14,6 +14,7 @@ Tool frame (see ``world/robot/tiago.py``): z = approach, y = the axis the finger
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import kmedoids
@@ -260,9 +261,15 @@ class GraspModeSampler:
         human_approach: np.ndarray | None = None,
         k: int = 3,
         target_geom: int = -1,
+        keep: Callable[[GraspCandidate], bool] | None = None,
     ) -> list[GraspCandidate]:
-        """Up to ``k`` grasp modes (K-medoids medoids), the closest to ``human_approach`` (3,) first."""
+        """Up to ``k`` grasp modes (K-medoids medoids), the closest to ``human_approach`` (3,) first.
+        ``keep``: only the candidates it accepts are clustered (the robot's reachability), unless it
+        accepts none."""
         cands = one_per_frame(self.candidates(obs, target_body, target_geom))
+        if keep is not None:
+            kept = [c for c in cands if keep(c)]
+            cands = kept or cands
         h: np.ndarray | None = None
         if human_approach is not None and np.linalg.norm(human_approach) > 1e-9:
             h = np.asarray(human_approach, dtype=np.float64) / np.linalg.norm(human_approach)

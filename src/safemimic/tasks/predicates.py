@@ -7,7 +7,7 @@ world, metres, radians; the robot base pose is read from the ``base_x``, ``base_
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import mujoco
 import numpy as np
@@ -18,6 +18,8 @@ from safemimic.world.frames import world_to_base
 from safemimic.world.robot.tiago import ROBOT_GROUP
 
 PAD_GEOMS = ("gripper_right_left_finger_pad", "gripper_right_right_finger_pad")
+# m above a place region's top from which letting go still counts as placing (the object drops in)
+RELEASE_DROP = 0.1
 
 
 class Predicate:
@@ -32,6 +34,11 @@ class Predicate:
 
     def describe(self) -> str:
         return repr(self)
+
+    def before_release(self) -> Predicate | None:
+        """For a goal reached by letting go of a held object (a place): the check that letting go now
+        would reach it, while the object is still held. ``None`` for goals of any other kind."""
+        return None
 
 
 def base_pose(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
@@ -119,6 +126,12 @@ class InRegion(Predicate):
             inside = inside and pads_touching(model, data, bid) == 0
         return inside
 
+    def before_release(self) -> Predicate | None:
+        """Held, centre in the region or up to ``RELEASE_DROP`` above it."""
+        if not self.released:
+            return None
+        return replace(self, released=False, hi=(self.hi[0], self.hi[1], self.hi[2] + RELEASE_DROP))
+
 
 @dataclass(frozen=True)
 class InBodyRegion(Predicate):
@@ -137,6 +150,12 @@ class InBodyRegion(Predicate):
         if self.released:
             inside = inside and pads_touching(model, data, bid) == 0
         return inside
+
+    def before_release(self) -> Predicate | None:
+        """Held, centre in the region or up to ``RELEASE_DROP`` above it (along the frame's z)."""
+        if not self.released:
+            return None
+        return replace(self, released=False, hi=(self.hi[0], self.hi[1], self.hi[2] + RELEASE_DROP))
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,24 @@ class ActionOutcome:
     yielded: float = 0.0
 
 
+@dataclass(frozen=True)
+class MotionPlan:
+    """What :meth:`Robot.plan_motion` predicts for an action, before (instead of) executing it.
+
+    ``joints`` (W+1, 8): torso lift + 7 arm joint positions (m, rad) the encoders are expected to read
+    at the start and at each IK waypoint of the tool's straight path; ``ranges`` (8, 2): those joints'
+    lower and upper position limits; ``ik_error``: the IK's residual at the final target (m)."""
+
+    joints: np.ndarray
+    ranges: np.ndarray
+    names: tuple[str, ...]
+    ik_error: float
+
+    def gaps(self) -> np.ndarray:
+        """(W+1, 8) distance of each joint from its nearer range end at each waypoint."""
+        return np.minimum(self.joints - self.ranges[:, 0], self.ranges[:, 1] - self.joints)
+
+
 class IKSolution(Protocol):
     """What :meth:`Robot.solve_ee` returns: joint targets ``q`` (8,) and the residual errors."""
 
@@ -89,6 +107,10 @@ class Robot(Protocol):
     ) -> IKSolution | None:
         """Plan joint targets (torso + arm) putting the tool at ``pose`` (7,) in the base frame (the
         solver warm-starts from ``q_start`` (8,), default the current command)."""
+        ...
+
+    def plan_motion(self, action: Action) -> MotionPlan:
+        """The joint path ``action`` would take from here (the controller's IK), nothing moves."""
         ...
 
     def tool_pose(self, q: np.ndarray) -> np.ndarray:

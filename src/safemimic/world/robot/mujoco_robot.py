@@ -21,7 +21,7 @@ from safemimic.world.failures.monitor import ActionSafety, Monitor, MonitorConfi
 from safemimic.world.frames import base_rotation, world_to_base
 from safemimic.world.model import WorldConfig, WorldModel, build_world
 from safemimic.world.observation import Observation
-from safemimic.world.robot.interface import ActionOutcome, JointState
+from safemimic.world.robot.interface import ActionOutcome, JointState, MotionPlan
 from safemimic.world.scenes.scene import Scene
 from safemimic.world.sensors.force_torque import ForceTorqueConfig, WristForceTorque
 from safemimic.world.sensors.point_cloud import DepthCamera, PointCloudConfig
@@ -488,7 +488,27 @@ class MujocoRobot:
             self.monitor.on_gripper_closed(d)
         return yielded
 
-    def _arm_waypoints(self, action: Action) -> tuple[list[np.ndarray], float]:
+    def plan_motion(self, action: Action) -> MotionPlan:
+        """The joint path the controller would command for ``action`` from here, nothing moves: the
+        same IK waypoints as :meth:`act`, shifted by the present tracking offset (measured minus
+        commanded joints: gravity sag, a held load), so they predict what the encoders will read. A base
+        or gripper action moves no arm joint: one waypoint, the present posture."""
+        action.validate()
+        if action.moves_arm:
+            qs, err, _ = self._plan_waypoints(action)
+        else:
+            qs, err = [self._q_cmd.copy()], 0.0
+        offset = self.data.qpos[self._arm_q] - self._q_cmd  # (8,)
+        return MotionPlan(
+            joints=np.stack(qs) + offset,
+            ranges=self.monitor.joint_ranges.copy(),
+            names=tuple(self.world.arm_joints),
+            ik_error=float(err),
+        )
+
+    def _plan_waypoints(self, action: Action) -> tuple[list[np.ndarray], float, mink.SE3]:
+        """IK waypoints (each (8,)) from the present command along ``action``'s straight tool path, the
+        final IK residual (m) and the commanded tool pose at the end; pure (nothing moves)."""
         ac = self.config.actions
         start = self._ee_cmd
         dp, dr = action.ee_translation, action.ee_rotation
@@ -513,9 +533,11 @@ class MujocoRobot:
             q = res.q
             qs.append(q.copy())
             err = res.position_error
-        self._ee_cmd = mink.SE3.from_rotation_and_translation(
-            mink.SO3.exp(dr) @ rot, start.translation() + dp
-        )
+        end = mink.SE3.from_rotation_and_translation(mink.SO3.exp(dr) @ rot, start.translation() + dp)
+        return qs, err, end
+
+    def _arm_waypoints(self, action: Action) -> tuple[list[np.ndarray], float]:
+        qs, err, self._ee_cmd = self._plan_waypoints(action)
         return qs, err
 
     def _do_motion(self, action: Action) -> tuple[float, float]:

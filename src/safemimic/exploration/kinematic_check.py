@@ -1,0 +1,60 @@
+"""Kinematic joint-limit check of candidate actions, from the robot's own model (ours, not in the paper).
+
+The paper's proprioception (end-effector pose, F/T bin) does not show how close the arm's joints are to
+their range ends, and the joint-limit Q-function misses most joint-limit events (benchmark, unseen seeds:
+170 of SafeMimic's 312 unsafe actions). The robot knows its kinematics and joint ranges, so before an
+arm action runs the explorer asks the controller for the joint path it would command
+(:meth:`Robot.plan_motion`, the same IK, nothing moves) and vetoes the action if that path takes a joint
+into the zone the robot's own sensed-failure reflex watches (``sensed_joint_margin`` from a range end)
+plus ``kinematic_buffer`` for the prediction's error (measured 5-9 mm / mrad against the encoders). The
+rule mirrors the reflex: a joint moving towards its end into the zone, or ending an arm motion in the zone
+without moving out of it by more than 1 mm. Nothing here reads the simulator's failure detectors.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from safemimic.world.action import Action
+from safemimic.world.robot.interface import MotionPlan
+
+
+def joint_limit_veto(plan: MotionPlan, margin: float, moved: float = 1e-3) -> str:
+    """Why ``plan`` runs a joint into its limit zone ("" if it does not).
+
+    ``margin`` (rad; m for the torso lift) from a range end is the zone. A joint is vetoed if its gap to
+    the nearer end falls inside the zone somewhere along the path while shrinking by more than ``moved``
+    from the start, or if it ends inside the zone without having grown by more than ``moved`` (a posture
+    resting in the zone that this motion does not move out of)."""
+    gaps = plan.gaps()  # (W+1, 8)
+    g0, gmin, gend = gaps[0], gaps.min(axis=0), gaps[-1]
+    towards = (gmin < margin) & (gmin < g0 - moved)
+    resting = (gend < margin) & (gend < g0 + moved)
+    bad = towards | resting
+    if not bad.any():
+        return ""
+    k = int(np.argmax(bad))
+    return f"{plan.names[k]} planned {float(gmin[k]):.3f} from its limit"
+
+
+class KinematicCheck:
+    """Vetoes arm actions whose planned joint path enters a joint's limit zone (see module docstring).
+
+    ``robot`` should offer ``plan_motion(action) -> MotionPlan``; one without it (a minimal stub) makes
+    every check pass. Base and gripper actions move no arm joint and always pass."""
+
+    def __init__(self, robot: object) -> None:
+        self._plan = getattr(robot, "plan_motion", None)
+
+    @property
+    def available(self) -> bool:
+        return self._plan is not None
+
+    def veto(self, action: np.ndarray | Action, margin: float) -> str:
+        """Why the (10,) ``action`` is vetoed with a limit zone ``margin`` wide ("" if it passes)."""
+        if margin < 0:
+            raise ValueError(f"the kinematic check's margin must be >= 0, got {margin}")
+        a = action if isinstance(action, Action) else Action(np.asarray(action, dtype=np.float64))
+        if self._plan is None or not a.moves_arm:
+            return ""
+        return joint_limit_veto(self._plan(a), margin)
