@@ -75,3 +75,29 @@ def test_the_explorer_skips_a_candidate_the_check_vetoes() -> None:
 def test_the_buffer_is_validated() -> None:
     with pytest.raises(ValueError, match="kinematic_buffer"):
         ExplorationConfig(kinematic_buffer=-0.01)
+
+
+class _WaryOfJoints:
+    """A learned joint-limit head that sees no joints: 0.9 for every action."""
+
+    def risks(self, obs: object, actions: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(actions), 6))
+        out[:, 2] = 0.9
+        return out
+
+
+def test_the_plan_replaces_the_joint_limit_head_where_asked() -> None:
+    """With ``kinematic_replaces_head`` the planned path's verdict stands in for the head's 0.9: the
+    clear sideways path runs and the straight-on one into the limit is still vetoed; without it every
+    candidate is filtered."""
+    seqs = np.zeros((2, 2, 10))
+    seqs[0, :, 0] = 0.07  # straight on: ends 0.01 from the joint's end
+    seqs[1, :, 1] = 0.1  # sideways: free
+    for replace, reached in ((True, True), (False, False)):
+        robot = _PlannedRobot()
+        goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[1] >= 0.19})
+        seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
+        cfg = ExplorationConfig(kinematic_replaces_head=replace)
+        res = Explorer(robot, _WaryOfJoints(), goal, cfg, trace=Trace()).run([seg])
+        assert res.success is reached
+        assert robot.pos[0] <= 0.07 + 1e-9  # never into the zone

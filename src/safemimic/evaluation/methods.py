@@ -124,8 +124,8 @@ class DirectExecutor(Explorer):
             else:
                 for a in seg.actions:
                     if self.use_sqf:
-                        _, q = self._action_risk(a)
-                        if q > self.config.epsilon or self._kinematic_veto(a):
+                        _, q, _ = self._action_risk(a)
+                        if q > self.config.epsilon:
                             self.skipped += 1
                             continue
                     self._do_action(a)

@@ -132,14 +132,22 @@ class ExplorationConfig:
     # The baselines without the SQF run without it.
     kinematic_check: bool = True
     kinematic_buffer: float = 0.01  # rad (m for the torso lift)
+    # With the check, the joint-limit head's risk of an arm motion the robot can plan is replaced by the
+    # check's verdict (1 vetoed, 0 clear) rather than only raised to 1 where vetoed (ours): a joint limit
+    # is the robot's own kinematics, which the plan predicts, while the learned head sees no joint
+    # positions (it scored erase_whiteboard's and shelving's 10 cm hand lifts before a drive 0.95-0.98).
+    kinematic_replaces_head: bool = False
     # Release check (ours, not in the paper): in a manipulation segment, an explored candidate that opens
     # the gripper on a carried object (not a handle) is executed only if the success detector says that
-    # letting go now reaches the segment's goal (``success.ready_name``: the object in, or up to 10 cm
+    # letting go now reaches the segment's goal (``success.ready_name``: the object in, or up to 25 cm
     # above, its target region; a VLM is asked the same). A release is the one action whose inverse does
     # not undo it: a closed gripper does not pick the fallen object up again (shelving seed 300: the
     # item let go beside the shelf fell to the floor, and the backtrack to the other grasp modes found it
-    # there, out of reach). Goals the detector has no such question for are not checked.
-    release_check: bool = True
+    # there, out of reach). Goals the detector has no such question for are not checked. Off by default:
+    # boxing's human lets the package go with its centre beside the box's inner region (seed 102: 4 to
+    # 20 cm outside it in y) and it still ends in the box, so the check refused the releases that
+    # succeed without it (seeds 101 and 102: success -> failure).
+    release_check: bool = False
     # Base offsets (dx, dy in m, base frame) tried, nearest first, when a grasp mode is out of the arm's
     # reach from where the robot stands (not in the paper: a mobile manipulator may step to fit a grasp).
     # A base repositioning predicted unsafe or sensed failing (the reflex; undone) gives way to the next

@@ -339,14 +339,6 @@ class Explorer:
             return f"wrist wrench in F/T bin {int(ft_bin)}"
         return ""
 
-    def _kinematic_veto(self, action: np.ndarray | Action) -> str:
-        """Why the robot's own kinematics veto ``action`` ("" if they do not, or the check is off; see
-        ``ExplorationConfig.kinematic_check``)."""
-        c = self.config
-        if not c.kinematic_check:
-            return ""
-        return self._kinematic.veto(action, c.sensed_joint_margin + c.kinematic_buffer)
-
     def _release_refused(self, seg: SegmentGoal, action: np.ndarray) -> bool:
         """Whether the (10,) ``action`` lets go of a carried object where the success detector says the
         segment's goal would not be reached (``ExplorationConfig.release_check``)."""
@@ -387,7 +379,7 @@ class Explorer:
         obs = self.robot.observe()
         state = _state_key(obs)
         known = [self._sensed_before(state, c) for c in cands]
-        risks = np.asarray(self.risk.risks(obs, cands), dtype=np.float64)  # (m, K)
+        risks, vetoes = self._risks(obs, cands)  # (m, K), m reasons ("" where none)
         q = self._q_safe(risks, cands)
         # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
         # nearer the human's action (sample 0) goes first, so a safe path stays close to the demonstration.
@@ -405,6 +397,7 @@ class Explorer:
                     "q_safe": float(q[i]),
                     "filtered": bool(q[i] > eps),
                     "sensed_before": known[i],
+                    **({"kinematic": vetoes[i]} if vetoes[i] else {}),
                 }
                 for i in order
             ],
@@ -416,10 +409,6 @@ class Explorer:
                 continue  # filtered (the tie order is not a strict risk sort: a safe one may follow)
             if known[i]:
                 continue  # sensed failing from here before (see ExplorationConfig)
-            veto = self._kinematic_veto(cands[i])  # planned only for candidates reached: ~3 ms each
-            if veto:
-                ev_c["candidates"][pos]["kinematic"] = veto
-                continue
             if self._release_refused(seg, cands[i]):
                 ev_c["candidates"][pos]["release_refused"] = True  # the object is not over its target
                 continue
@@ -527,10 +516,8 @@ class Explorer:
         executed motion the sensed-failure reflex flags is undone at once (``sensed`` in the event,
         ``executed`` set back to False) and counts as not done; a gripper command (the late release) is
         not read by the reflex: undoing a release would close the hand on the handle again."""
-        risks, risk = self._action_risk(a)
+        risks, risk, veto = self._action_risk(a)
         ok = risk <= self.config.epsilon
-        veto = self._kinematic_veto(a) if ok else ""
-        ok = ok and not veto
         ev = self.trace.add(
             event, segment=self._segment, **fields, risks=risks.tolist(), q_safe=risk, executed=ok
         )
@@ -569,13 +556,13 @@ class Explorer:
 
     def _reachable(self, g: GraspCandidate) -> bool:
         """Whether the arm reaches grasp ``g`` (or its half-turn twin) from where the base stands, with
-        ``grasp_joint_margin``: IK warm-started from the present posture only (~30 ms), so a few
+        ``grasp_joint_margin``: IK from the present posture and two random restarts (~70 ms), so a few
         reachable grasps may be missed; a robot without a solver reaches everything."""
         solve = getattr(self.robot, "solve_ee", None)
         if solve is None:
             return True
         margin = self.config.grasp_joint_margin
-        return any(solve(p, num_seeds=0, min_margin=margin) is not None for p in (g.pose, flipped(g.pose)))
+        return any(solve(p, num_seeds=2, min_margin=margin) is not None for p in (g.pose, flipped(g.pose)))
 
     def _grasp_view(self, seg: SegmentGoal) -> Observation:
         """A dense observation for grasp detection; if the target is barely in view, the head pans over
@@ -777,10 +764,34 @@ class Explorer:
         n = max(2, int(np.ceil(float(np.max(np.abs(q_goal - q0))) / self.config.transit_check_step)) + 1)
         return self._poses_blocked([np.asarray(fk(q0 + s * (q_goal - q0))) for s in np.linspace(0.0, 1.0, n)])
 
-    def _action_risk(self, a: Action) -> tuple[np.ndarray, float]:
-        """The SQF's per-mode risks (K,) of the single action ``a`` from the current state, and Q_safe."""
-        risks = np.asarray(self.risk.risks(self.robot.observe(), a.vector[None]), dtype=np.float64)
-        return risks[0], float(self._q_safe(risks, a.vector[None])[0])
+    def _action_risk(self, a: Action) -> tuple[np.ndarray, float, str]:
+        """The per-mode risks (K,) of the single action ``a`` from the current state (the SQF's, with the
+        kinematic check applied: :meth:`_risks`), Q_safe, and the check's veto ("" if none)."""
+        risks, vetoes = self._risks(self.robot.observe(), a.vector[None])
+        return risks[0], float(self._q_safe(risks, a.vector[None])[0]), vetoes[0]
+
+    def _risks(self, obs: Observation, actions: np.ndarray) -> tuple[np.ndarray, list[str]]:
+        """(m, K) per-mode risks of the (m, 10) ``actions`` and why the kinematic check vetoes each ("" if
+        it does not). The SQF's risks, except in the joint-limit column of the arm motions the robot can
+        plan (``ExplorationConfig.kinematic_check``): 1 where the planned joint path enters a limit zone;
+        with ``kinematic_replaces_head`` 0 where it does not (the joint-limit failure is the robot's own
+        kinematics, which the plan predicts; the learned head sees no joint positions)."""
+        risks = np.asarray(self.risk.risks(obs, actions), dtype=np.float64)  # (m, K)
+        vetoes = [""] * len(actions)
+        c = self.config
+        if not (c.kinematic_check and self._kinematic.available) or risks.shape[1] != len(FailureMode):
+            return risks, vetoes
+        jl = int(FailureMode.JOINT_LIMIT)
+        for i, a in enumerate(actions):
+            act = Action(np.asarray(a, dtype=np.float64))
+            if not act.moves_arm:
+                continue
+            vetoes[i] = self._kinematic.veto(act, c.sensed_joint_margin + c.kinematic_buffer)
+            if vetoes[i]:
+                risks[i, jl] = 1.0
+            elif c.kinematic_replaces_head:
+                risks[i, jl] = 0.0
+        return risks, vetoes
 
     def _q_safe(self, risks: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """(m,) Q_safe of (m, K) per-mode ``risks`` for (m, 10) ``actions``: the max over the modes, except
@@ -803,15 +814,14 @@ class Explorer:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
         self._sensed_kind = ""
         ev.pop("risks", None)  # only the step predicted unsafe leaves its risks in the event
-        risks, risk = self._action_risk(a)
-        if risk > self.config.epsilon:
-            ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
-            ev["risks"] = risks.tolist()  # per mode, of the step predicted unsafe
-            return False
-        veto = self._kinematic_veto(a)
+        risks, risk, veto = self._action_risk(a)
         if veto:
             ev["result"] = f"{what} vetoed by the kinematic check ({veto})"
             ev["vetoed"] = veto  # nothing executed (unlike a sensed failure)
+            return False
+        if risk > self.config.epsilon:
+            ev["result"] = f"{what} predicted unsafe (Q_safe {risk:.2f})"
+            ev["risks"] = risks.tolist()  # per mode, of the step predicted unsafe
             return False
         sensed = self._reflexive(a, risk)
         if sensed:

@@ -18,8 +18,9 @@ from safemimic.world.frames import world_to_base
 from safemimic.world.robot.tiago import ROBOT_GROUP
 
 PAD_GEOMS = ("gripper_right_left_finger_pad", "gripper_right_right_finger_pad")
-# m above a place region's top from which letting go still counts as placing (the object drops in)
-RELEASE_DROP = 0.1
+# m above a place region's top from which letting go still counts as placing (the object drops in:
+# boxing's human lets the package go 13-19 cm above the box's rim)
+RELEASE_DROP = 0.25
 
 
 class Predicate:
