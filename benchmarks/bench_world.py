@@ -90,6 +90,16 @@ def main() -> None:
         it.append(time.perf_counter() - t)
     print(f"ik_solve_ms_median (3 cm waypoint): {statistics.median(it) * 1e3:.2f}")
 
+    # The kinematic check plans each arm candidate's joint path (the explorer's 8 per decision).
+    robot.reset(seed=0)
+    pt = []
+    for _ in range(100):
+        a = Action.ee(rng.uniform(-0.05, 0.05, 3), rng.uniform(-0.1, 0.1, 3))
+        t = time.perf_counter()
+        robot.plan_motion(a)
+        pt.append(time.perf_counter() - t)
+    print(f"plan_motion_ms_median (kinematic check, one arm candidate): {statistics.median(pt) * 1e3:.2f}")
+
 
 if __name__ == "__main__":
     main()

@@ -108,7 +108,7 @@ class _OneHoldingGrasp(ToyRobot):
 
 
 def test_a_stage_undone_by_the_backtrack_to_the_grasp_still_counts_as_reached() -> None:
-    """Mode 0 is grasped, its lift fails, the run backtracks to the grasp and no other mode is
+    """Mode 0 is grasped, its lift fails, the run backtracks to the grasp and no other mode
     holds: the grasp was reached (the benchmark's accumulated success counts it) but is not held."""
     robot = _OneHoldingGrasp()
     goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0, "lift": lambda: robot.held_mode == 2})
@@ -593,6 +593,8 @@ def test_after_letting_go_of_a_handle_the_hand_backs_out_along_its_approach() ->
     assert [e["step"] for e in steps] == ["back_out"] and steps[0]["executed"]
     back = next(e for e in trace.of_type("execute") if e["t"] > steps[0]["t"])
     np.testing.assert_allclose(back["action"][:3], [-0.12, 0.0, 0.0], atol=1e-9)
+    # the successful drive and its back-out stay done: nothing is undone after the back-out
+    assert not [e for e in trace.of_type("execute") if e["t"] > steps[0]["t"] and e["inverse"]]
 
 
 def test_a_failed_drive_undoes_its_back_out_so_retries_do_not_stack_them() -> None:

@@ -24,7 +24,7 @@ import sys
 import time
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -608,7 +608,10 @@ def run_il(
                     robot,
                     risk if risk is not None else ZeroRisk(),
                     trial.success,
-                    config.exploration,
+                    # no safety model: no kinematic check either (it belongs to the safety layer)
+                    config.exploration
+                    if risk is not None
+                    else replace(config.exploration, kinematic_check=False),
                     seed=seed + 1000 * k,
                     trace=trace,
                     observer=_given_observer(trial, monitor, config.count_given),

@@ -64,14 +64,15 @@ class TrialResult:
         return d
 
 
-def task_stages(trial: Trial, outcomes: list[SegmentOutcome]) -> list[bool]:
+def task_stages(trial: Trial, outcomes: list[SegmentOutcome], held: bool = False) -> list[bool]:
     """Accumulated success over the task's segments from the planned segments' outcomes: the stages the
-    run reached, in order (``SegmentOutcome.reached``: achieved at some point, with all before it)."""
+    run reached, in order (``SegmentOutcome.reached``: achieved at some point, with all before it); with
+    ``held``, the stages achieved at the end of the run."""
     n = len(list(trial.task.segments()))
     reached = [False] * n
     for k, o in enumerate(outcomes):
         j = trial.task_index[k] if k < len(trial.task_index) else -1
-        if j >= 0 and o.reached:
+        if j >= 0 and (o.success if held else o.reached):
             reached[j] = True
     acc, ok = [], True
     for r in reached:
@@ -93,6 +94,7 @@ class DirectExecutor(Explorer):
             grasp_base_tries=1,
             transit_without_rise=False,
             kinematic_check=use_sqf and self.config.kinematic_check,  # part of the safety layer
+            grasp_reach_filter=False,  # the closest mode of all candidates, as the human's plan has it
         )
         self.monitor = monitor
         self.use_sqf = use_sqf
@@ -209,7 +211,7 @@ def run_method(
         seed=seed,
         stage_names=names,
         stage_success=stages,
-        final_success=bool(stages and stages[-1] and res.success),
+        final_success=bool(stages and task_stages(trial, res.segments, held=True)[-1]),
         executed_actions=monitor.executed,
         unsafe_actions=monitor.unsafe,
         interventions=interventions,

@@ -125,10 +125,13 @@ class ExplorationConfig:
     # Kinematic joint-limit check (ours, not in the paper; exploration/kinematic_check.py): an arm action
     # whose joint path, as the controller's IK plans it from here (nothing moves), takes a torso/arm joint
     # into the reflex's zone (``sensed_joint_margin``) plus ``kinematic_buffer`` for the prediction's error
-    # (measured 5-9 mrad against the encoders) is not executed: explored candidates are skipped (traced
-    # as ``kinematic``), the drive's hand steps, the late release and the grasp's checked steps count as
-    # predicted unsafe. The paper's proprioception (end-effector pose, F/T) does not show the joints, and
-    # the joint-limit Q-function missed most joint-limit events (unseen seeds: 170 of 312 unsafe actions).
+    # (measured 5-9 mrad against the encoders), or that ends an arm motion with a joint resting in the
+    # zone itself (with ``sensed_joint_rest``), is not executed: explored candidates are skipped (traced
+    # as ``kinematic``), the drive's hand lift, lower and back-out and the grasp's checked steps (rise,
+    # straight-line transit, descent, approach) count as predicted unsafe. Undo actions (inverses of the
+    # stack's steps) are never checked. The paper's proprioception (end-effector pose, F/T) does not show
+    # the joints, and the joint-limit Q-function missed most joint-limit events (unseen seeds: 170 of 312
+    # unsafe actions).
     # The baselines without the SQF run without it.
     kinematic_check: bool = True
     kinematic_buffer: float = 0.01  # rad (m for the torso lift)

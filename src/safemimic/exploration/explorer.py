@@ -471,8 +471,11 @@ class Explorer:
             self._release_if_planned(seg)
         if ok and lifted:
             self._hand_step(Action.ee([0.0, 0.0, -lift]), "lower")  # kept up if predicted unsafe
-        elif lifted or backed:
+        elif not ok and (lifted or backed):
             self._unwind(mark)  # only the lift / back-out is left: a failed safe_explore undid its steps
+        # (a successful drive keeps its back-out; until 2026-12-13 this branch also ran after a
+        # successful drive with a back-out and undid the drive itself, so store_in_drawer and load_oven
+        # drove back to the opened door and found no item to grasp)
         return ok
 
     def _release_if_planned(self, seg: SegmentGoal) -> None:
@@ -786,7 +789,10 @@ class Explorer:
             act = Action(np.asarray(a, dtype=np.float64))
             if not act.moves_arm:
                 continue
-            vetoes[i] = self._kinematic.veto(act, c.sensed_joint_margin + c.kinematic_buffer)
+            # moving joints: the reflex's zone plus the prediction's error; resting ones (the reflex's
+            # sensed_joint_rest) the zone itself: a joint the motion does not move is read, not predicted
+            rest = c.sensed_joint_margin if c.sensed_joint_rest else -1.0
+            vetoes[i] = self._kinematic.veto(act, c.sensed_joint_margin + c.kinematic_buffer, rest)
             if vetoes[i]:
                 risks[i, jl] = 1.0
             elif c.kinematic_replaces_head:
@@ -814,6 +820,7 @@ class Explorer:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
         self._sensed_kind = ""
         ev.pop("risks", None)  # only the step predicted unsafe leaves its risks in the event
+        ev.pop("vetoed", None)  # only the step vetoed leaves its veto
         risks, risk, veto = self._action_risk(a)
         if veto:
             ev["result"] = f"{what} vetoed by the kinematic check ({veto})"

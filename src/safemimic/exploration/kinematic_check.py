@@ -19,17 +19,22 @@ from safemimic.world.action import Action
 from safemimic.world.robot.interface import MotionPlan
 
 
-def joint_limit_veto(plan: MotionPlan, margin: float, moved: float = 1e-3) -> str:
+def joint_limit_veto(
+    plan: MotionPlan, margin: float, rest_margin: float | None = None, moved: float = 1e-3
+) -> str:
     """Why ``plan`` runs a joint into its limit zone ("" if it does not).
 
-    ``margin`` (rad; m for the torso lift) from a range end is the zone. A joint is vetoed if its gap to
-    the nearer end falls inside the zone somewhere along the path while shrinking by more than ``moved``
-    from the start, or if it ends inside the zone without having grown by more than ``moved`` (a posture
-    resting in the zone that this motion does not move out of)."""
+    ``margin`` (rad; m for the torso lift) from a range end is the zone a moving joint must not enter: a
+    joint is vetoed if its gap to the nearer end falls inside it somewhere along the path while shrinking
+    by more than ``moved`` from the start. With ``rest_margin`` a joint is also vetoed if it ends within
+    ``rest_margin`` without having grown by more than ``moved`` (a posture resting in the reflex's zone
+    that this motion does not move out of; the reflex's ``sensed_joint_rest``). ``rest_margin`` defaults
+    to ``margin``."""
+    rest = margin if rest_margin is None else rest_margin
     gaps = plan.gaps()  # (W+1, 8)
     g0, gmin, gend = gaps[0], gaps.min(axis=0), gaps[-1]
     towards = (gmin < margin) & (gmin < g0 - moved)
-    resting = (gend < margin) & (gend < g0 + moved)
+    resting = (gend < rest) & (gend < g0 + moved)
     bad = towards | resting
     if not bad.any():
         return ""
@@ -50,11 +55,12 @@ class KinematicCheck:
     def available(self) -> bool:
         return self._plan is not None
 
-    def veto(self, action: np.ndarray | Action, margin: float) -> str:
-        """Why the (10,) ``action`` is vetoed with a limit zone ``margin`` wide ("" if it passes)."""
+    def veto(self, action: np.ndarray | Action, margin: float, rest_margin: float | None = None) -> str:
+        """Why the (10,) ``action`` is vetoed with a limit zone ``margin`` wide and the resting rule at
+        ``rest_margin`` (see :func:`joint_limit_veto`; a negative one turns it off) ("" if it passes)."""
         if margin < 0:
             raise ValueError(f"the kinematic check's margin must be >= 0, got {margin}")
         a = action if isinstance(action, Action) else Action(np.asarray(action, dtype=np.float64))
         if self._plan is None or not a.moves_arm:
             return ""
-        return joint_limit_veto(self._plan(a), margin)
+        return joint_limit_veto(self._plan(a), margin, rest_margin)

@@ -128,7 +128,7 @@ class InRegion(Predicate):
         return inside
 
     def before_release(self) -> Predicate | None:
-        """Held, centre in the region or up to ``RELEASE_DROP`` above it."""
+        """Centre in the region or up to ``RELEASE_DROP`` above it, held or not."""
         if not self.released:
             return None
         return replace(self, released=False, hi=(self.hi[0], self.hi[1], self.hi[2] + RELEASE_DROP))
@@ -153,7 +153,7 @@ class InBodyRegion(Predicate):
         return inside
 
     def before_release(self) -> Predicate | None:
-        """Held, centre in the region or up to ``RELEASE_DROP`` above it (along the frame's z)."""
+        """Centre in the region or up to ``RELEASE_DROP`` above it (along the frame's z), held or not."""
         if not self.released:
             return None
         return replace(self, released=False, hi=(self.hi[0], self.hi[1], self.hi[2] + RELEASE_DROP))
