@@ -12,7 +12,7 @@ from safemimic.exploration.success import PredicateSuccess
 from safemimic.exploration.trace import Trace
 from safemimic.world.action import Action
 from safemimic.world.robot.interface import JointState, MotionPlan
-from tests.exploration.toy import ToyRisk, ToyRobot
+from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
 
 RANGES = np.array([[-1.0, 1.0]])
 
@@ -105,3 +105,27 @@ def test_the_plan_replaces_the_joint_limit_head_where_asked() -> None:
         res = Explorer(robot, _WaryOfJoints(), goal, cfg, trace=Trace()).run([seg])
         assert res.success is reached
         assert robot.pos[0] <= 0.07 + 1e-9  # never into the zone
+
+
+class _WristAtItsEnd(_PlannedRobot):
+    """A toy whose every approach motion (a tool-frame translation with no rotation) would turn its one
+    joint into the end of its range: the plan says so."""
+
+    def plan_motion(self, action: Action) -> MotionPlan:
+        if np.any(action.ee_translation != 0.0) and not np.any(action.ee_rotation):
+            return MotionPlan(np.array([[0.1], [0.149]]), np.array([[-1.0, 0.15]]), ("wrist",), 0.0)
+        return super().plan_motion(action)
+
+
+def test_a_vetoed_approach_ends_the_mode_and_tries_its_half_turn_twin_first() -> None:
+    robot = _WristAtItsEnd()
+    goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0})
+    seg = SegmentGoal("grasp", "grasping", target_body=7)
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(num_grasp_modes=1), trace=trace)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    res = ex.run([seg])
+    events = trace.of_type("grasp_mode")
+    assert not res.success and robot.held_mode == -1
+    assert "vetoed by the kinematic check (wrist planned 0.001 from its limit)" in events[0]["result"]
+    assert len(events) == 2 and events[1].get("twin_retry") is True
