@@ -12,7 +12,7 @@ from safemimic.exploration.success import PredicateSuccess
 from safemimic.exploration.trace import Trace
 from safemimic.world.action import Action
 from safemimic.world.robot.interface import JointState, MotionPlan
-from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
+from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot, straight_or_sideways
 
 RANGES = np.array([[-1.0, 1.0]])
 
@@ -59,9 +59,7 @@ class _PlannedRobot(ToyRobot):
 def test_the_explorer_skips_a_candidate_the_check_vetoes() -> None:
     """The straight-on path ends 0.01 from the joint's end: with the check the robot never goes there
     (the candidate is traced as vetoed), without it the reflex undoes it after the fact."""
-    seqs = np.zeros((2, 2, 10))
-    seqs[0, :, 0] = 0.07  # straight on: the second step ends 0.01 from the joint's end
-    seqs[1, :, 1] = 0.1  # sideways: free
+    seqs = straight_or_sideways(0.07)  # straight on, the second step ends 0.01 from the joint's end
     for check in (True, False):
         robot = _PlannedRobot()
         goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[1] >= 0.19})
@@ -94,9 +92,7 @@ def test_the_plan_replaces_the_joint_limit_head_where_asked() -> None:
     """With ``kinematic_replaces_head`` the planned path's verdict stands in for the head's 0.9: the
     clear sideways path runs and the straight-on one into the limit is still vetoed; without it every
     candidate is filtered."""
-    seqs = np.zeros((2, 2, 10))
-    seqs[0, :, 0] = 0.07  # straight on: ends 0.01 from the joint's end
-    seqs[1, :, 1] = 0.1  # sideways: free
+    seqs = straight_or_sideways(0.07)  # straight on ends 0.01 from the joint's end
     for replace, reached in ((True, True), (False, False)):
         robot = _PlannedRobot()
         goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[1] >= 0.19})

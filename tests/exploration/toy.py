@@ -134,3 +134,12 @@ class ToyGrasps:
             q = np.array([1.0, 0.0, 0.0, 0.0])
             out.append(GraspCandidate(pose=np.r_[0.1 * i, 0.0, 0.0, q], score=1.0 - 0.1 * i))
         return [g for g in out if keep is None or keep(g)] or out
+
+
+def straight_or_sideways(straight: float) -> np.ndarray:
+    """(2, 2, 10) two-step samples: sample 0 steps ``straight`` m along x twice, sample 1 0.1 m along y
+    twice (the free way round that the toy tests' goals ``pos[1] >= 0.19`` need)."""
+    seqs = np.zeros((2, 2, 10))
+    seqs[0, :, 0] = straight
+    seqs[1, :, 1] = 0.1
+    return seqs
