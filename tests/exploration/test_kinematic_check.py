@@ -35,7 +35,7 @@ def test_moving_out_of_the_zone_passes_and_resting_in_it_does_not() -> None:
     # a joint the motion leaves where it is is read, not predicted: the resting rule has its own margin
     assert joint_limit_veto(plan(0.975, 0.975), 0.03)
     assert joint_limit_veto(plan(0.975, 0.975), 0.03, rest_margin=0.02) == ""
-    assert joint_limit_veto(plan(0.99, 0.99), 0.03, rest_margin=-1.0) == ""  # resting rule off
+    assert joint_limit_veto(plan(0.99, 0.99), 0.03, rest_margin=-np.inf) == ""  # resting rule off
 
 
 def test_a_robot_without_plans_and_base_actions_always_pass() -> None:

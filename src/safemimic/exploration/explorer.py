@@ -34,7 +34,7 @@ from safemimic.exploration.grasp_modes import (
     thicken,
     voxel_thin,
 )
-from safemimic.exploration.kinematic_check import KinematicCheck
+from safemimic.exploration.kinematic_check import KinematicCheck, limit_entry
 from safemimic.exploration.risk import RiskModel, ZeroRisk
 from safemimic.exploration.success import SuccessDetector, ready_name
 from safemimic.exploration.trace import Trace
@@ -46,7 +46,7 @@ from safemimic.world.action import (
 from safemimic.world.failure_mode import FailureMode
 from safemimic.world.frames import quat_to_matrix
 from safemimic.world.observation import Observation
-from safemimic.world.robot.interface import JointState, Robot
+from safemimic.world.robot.interface import JointState, MotionPlan, Robot
 
 NAVIGATION, GRASPING, MANIPULATION = "navigation", "grasping", "manipulation"
 # The heads read for opening the gripper on a handle (``Explorer._q_safe``): all but these two.
@@ -313,21 +313,18 @@ class Explorer:
             after = self.robot.joint_state()
             lim = before.limits
             if after.positions.shape == before.positions.shape and lim.shape == (len(before.names), 2):
-                with np.errstate(invalid="ignore"):
-                    gap_after = np.minimum(after.positions - lim[:, 0], lim[:, 1] - after.positions)
-                    gap_before = np.minimum(before.positions - lim[:, 0], lim[:, 1] - before.positions)
-                    # moved towards the end by > 1 mm (controller sag at a resting posture is no motion),
-                    # or (sensed_joint_rest) still there without having moved out by > 1 mm
-                    # (an arm motion only: a gripper command or a drive cannot move the arm out of it)
-                    towards = gap_after < gap_before - 1e-3
-                    act = getattr(out, "action", None)
-                    if c.sensed_joint_rest and act is not None and act.moves_arm:
-                        towards |= gap_after < gap_before + 1e-3
-                    near = (gap_after < c.sensed_joint_margin) & towards
-                if near.any():
-                    k = int(np.argmax(near))
+                # the kinematic check's rule on the encoders' path (before, after): moved towards the
+                # end by > 1 mm (controller sag at a resting posture is no motion), or
+                # (sensed_joint_rest) still there without having moved out by > 1 mm (an arm motion
+                # only: a gripper command or a drive cannot move the arm out of it)
+                sensed = MotionPlan(np.stack([before.positions, after.positions]), lim, after.names, 0.0)
+                act = getattr(out, "action", None)
+                rests = c.sensed_joint_rest and act is not None and act.moves_arm
+                m = c.sensed_joint_margin
+                k = limit_entry(sensed, m, m if rests else -np.inf)
+                if k >= 0:
                     self._sensed_kind = "joint_limit"
-                    return f"{after.names[k]} {gap_after[k]:.3f} from its limit"
+                    return f"{after.names[k]} {sensed.gaps()[-1, k]:.3f} from its limit"
         track = float(getattr(out, "tracking_error", 0.0))
         ik = float(getattr(out, "ik_error", 0.0))
         if track > ik + c.blocked_tolerance:
@@ -785,14 +782,15 @@ class Explorer:
         if not (c.kinematic_check and self._kinematic.available) or risks.shape[1] != len(FailureMode):
             return risks, vetoes
         jl = int(FailureMode.JOINT_LIMIT)
+        # moving joints: the reflex's zone plus the prediction's error; resting ones (the reflex's
+        # sensed_joint_rest) the zone itself: a joint the motion does not move is read, not predicted
+        zone = c.sensed_joint_margin + c.kinematic_buffer
+        rest = c.sensed_joint_margin if c.sensed_joint_rest else -np.inf
         for i, a in enumerate(actions):
             act = Action(np.asarray(a, dtype=np.float64))
             if not act.moves_arm:
                 continue
-            # moving joints: the reflex's zone plus the prediction's error; resting ones (the reflex's
-            # sensed_joint_rest) the zone itself: a joint the motion does not move is read, not predicted
-            rest = c.sensed_joint_margin if c.sensed_joint_rest else -1.0
-            vetoes[i] = self._kinematic.veto(act, c.sensed_joint_margin + c.kinematic_buffer, rest)
+            vetoes[i] = self._kinematic.veto(act, zone, rest)
             if vetoes[i]:
                 risks[i, jl] = 1.0
             elif c.kinematic_replaces_head:

@@ -19,27 +19,34 @@ from safemimic.world.action import Action
 from safemimic.world.robot.interface import MotionPlan
 
 
+def limit_entry(
+    plan: MotionPlan, margin: float, rest_margin: float | None = None, moved: float = 1e-3
+) -> int:
+    """The first joint of ``plan`` that runs into its limit zone, -1 if none (NaN ranges never do).
+
+    ``margin`` (rad; m for the torso lift) from a range end is the zone a moving joint must not enter: a
+    joint counts if its gap to the nearer end falls inside it somewhere along the path while shrinking
+    by more than ``moved`` from the start. A joint also counts if it ends within ``rest_margin`` without
+    having grown by more than ``moved`` (a posture resting in the reflex's zone that this motion does not
+    move out of; the reflex's ``sensed_joint_rest``; ``-inf`` turns this off). ``rest_margin`` defaults
+    to ``margin``. The sensed-failure reflex applies the same rule to the two-row path (before, after)
+    of the encoders."""
+    rest = margin if rest_margin is None else rest_margin
+    with np.errstate(invalid="ignore"):
+        gaps = plan.gaps()  # (W+1, J)
+        g0, gmin, gend = gaps[0], gaps.min(axis=0), gaps[-1]
+        bad = ((gmin < margin) & (gmin < g0 - moved)) | ((gend < rest) & (gend < g0 + moved))
+    return int(np.argmax(bad)) if bad.any() else -1
+
+
 def joint_limit_veto(
     plan: MotionPlan, margin: float, rest_margin: float | None = None, moved: float = 1e-3
 ) -> str:
-    """Why ``plan`` runs a joint into its limit zone ("" if it does not).
-
-    ``margin`` (rad; m for the torso lift) from a range end is the zone a moving joint must not enter: a
-    joint is vetoed if its gap to the nearer end falls inside it somewhere along the path while shrinking
-    by more than ``moved`` from the start. With ``rest_margin`` a joint is also vetoed if it ends within
-    ``rest_margin`` without having grown by more than ``moved`` (a posture resting in the reflex's zone
-    that this motion does not move out of; the reflex's ``sensed_joint_rest``). ``rest_margin`` defaults
-    to ``margin``."""
-    rest = margin if rest_margin is None else rest_margin
-    gaps = plan.gaps()  # (W+1, 8)
-    g0, gmin, gend = gaps[0], gaps.min(axis=0), gaps[-1]
-    towards = (gmin < margin) & (gmin < g0 - moved)
-    resting = (gend < rest) & (gend < g0 + moved)
-    bad = towards | resting
-    if not bad.any():
+    """Why ``plan`` runs a joint into its limit zone ("" if it does not; the rule: :func:`limit_entry`)."""
+    k = limit_entry(plan, margin, rest_margin, moved)
+    if k < 0:
         return ""
-    k = int(np.argmax(bad))
-    return f"{plan.names[k]} planned {float(gmin[k]):.3f} from its limit"
+    return f"{plan.names[k]} planned {float(plan.gaps().min(axis=0)[k]):.3f} from its limit"
 
 
 class KinematicCheck:
@@ -57,7 +64,7 @@ class KinematicCheck:
 
     def veto(self, action: np.ndarray | Action, margin: float, rest_margin: float | None = None) -> str:
         """Why the (10,) ``action`` is vetoed with a limit zone ``margin`` wide and the resting rule at
-        ``rest_margin`` (see :func:`joint_limit_veto`; a negative one turns it off) ("" if it passes)."""
+        ``rest_margin`` (see :func:`limit_entry`; ``-inf`` turns it off) ("" if it passes)."""
         if margin < 0:
             raise ValueError(f"the kinematic check's margin must be >= 0, got {margin}")
         a = action if isinstance(action, Action) else Action(np.asarray(action, dtype=np.float64))

@@ -129,9 +129,15 @@ class InRegion(Predicate):
 
     def before_release(self) -> Predicate | None:
         """Centre in the region or up to ``RELEASE_DROP`` above it, held or not."""
-        if not self.released:
-            return None
-        return replace(self, released=False, hi=(self.hi[0], self.hi[1], self.hi[2] + RELEASE_DROP))
+        return _raised_unreleased(self)
+
+
+def _raised_unreleased(p: InRegion | InBodyRegion) -> Predicate | None:
+    """``p`` without its release condition and with its region's top ``RELEASE_DROP`` higher (its
+    frame's z); None if ``p`` does not ask for a release."""
+    if not p.released:
+        return None
+    return replace(p, released=False, hi=(p.hi[0], p.hi[1], p.hi[2] + RELEASE_DROP))
 
 
 @dataclass(frozen=True)
@@ -154,9 +160,7 @@ class InBodyRegion(Predicate):
 
     def before_release(self) -> Predicate | None:
         """Centre in the region or up to ``RELEASE_DROP`` above it (along the frame's z), held or not."""
-        if not self.released:
-            return None
-        return replace(self, released=False, hi=(self.hi[0], self.hi[1], self.hi[2] + RELEASE_DROP))
+        return _raised_unreleased(self)
 
 
 @dataclass(frozen=True)

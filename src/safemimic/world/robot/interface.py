@@ -49,9 +49,10 @@ class ActionOutcome:
 class MotionPlan:
     """What :meth:`Robot.plan_motion` predicts for an action, before (instead of) executing it.
 
-    ``joints`` (W+1, 8): torso lift + 7 arm joint positions (m, rad) the encoders are expected to read
-    at the start and at each IK waypoint of the tool's straight path; ``ranges`` (8, 2): those joints'
-    lower and upper position limits; ``ik_error``: the IK's residual at the final target (m)."""
+    ``joints`` (W+1, J): the joint positions (m, rad) the encoders are expected to read at the start and
+    at each IK waypoint of the tool's straight path (``plan_motion``: J = 8, torso lift + 7 arm joints);
+    ``ranges`` (J, 2): those joints' lower and upper position limits (NaN: none); ``ik_error``: the IK's
+    residual at the final target (m)."""
 
     joints: np.ndarray
     ranges: np.ndarray
@@ -59,7 +60,7 @@ class MotionPlan:
     ik_error: float
 
     def gaps(self) -> np.ndarray:
-        """(W+1, 8) distance of each joint from its nearer range end at each waypoint."""
+        """(W+1, J) distance of each joint from its nearer range end at each waypoint."""
         return np.minimum(self.joints - self.ranges[:, 0], self.ranges[:, 1] - self.joints)
 
 
