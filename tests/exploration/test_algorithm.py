@@ -627,3 +627,86 @@ def test_a_failed_drive_undoes_its_back_out_so_retries_do_not_stack_them() -> No
 def test_handle_back_out_is_one_action_at_most() -> None:
     with pytest.raises(ValueError, match="handle_back_out"):
         ExplorationConfig(handle_back_out=0.2)
+
+
+def _carry(robot: ToyRobot, config: ExplorationConfig, handle: bool = False) -> tuple[bool, Trace]:
+    """Grasp (human wrist at 0.7 m), then a place the human began 0.4 m higher: two 5 cm steps forward
+    and let go; the place holds if the tool rose at least 0.3 m since the grasp."""
+    grasped_at: list[float] = []  # the tool's height when the gripper closed
+
+    class Recording(ToyRisk):
+        def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
+            if robot.held_mode >= 0 and not grasped_at:
+                grasped_at.append(float(robot.pos[2]))
+            return super().risks(obs, actions)
+
+    goal = PredicateSuccess(
+        {
+            "grasp": lambda: robot.held_mode >= 0,
+            "place": lambda: bool(grasped_at) and robot.pos[2] - grasped_at[0] >= 0.3,
+        }
+    )
+    segs = [
+        SegmentGoal(
+            "grasp",
+            "grasping",
+            target_body=7,
+            target_geom=3 if handle else -1,
+            human_approach=np.r_[1, 0, 0],
+            human_grasp_height=0.7,
+        ),
+        SegmentGoal(
+            "place",
+            "manipulation",
+            actions=(Action.ee([0.05, 0, 0]), Action.ee([0.05, 0, 0]), Action.open_gripper()),
+            human_start_height=1.1,
+        ),
+    ]
+    trace = Trace()
+    ex = Explorer(robot, Recording(robot), goal, config, trace=trace, seed=3)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    return ex.run(segs).success, trace
+
+
+def test_a_carried_object_is_raised_to_the_humans_height_before_the_place() -> None:
+    robot = ToyRobot()
+    ok, trace = _carry(robot, ExplorationConfig(num_grasp_modes=1))
+    assert ok
+    (ev,) = trace.of_type("carry_height")
+    assert ev["dz"] == pytest.approx(0.4) and ev["steps"] == 8  # 0.4 m in steps of at most 5 cm
+    # the height tracking puts the search back on the human's height profile at every step
+    grasp_z = ex_grasp_z(trace)
+    assert robot.pos[2] - grasp_z == pytest.approx(0.4, abs=0.06)
+    off = ExplorationConfig(num_grasp_modes=1, carry_height_match=False, max_segment_attempts=1)
+    assert not _carry(ToyRobot(), off)[0]
+
+
+def ex_grasp_z(trace: Trace) -> float:
+    """The tool's height at the first place candidates (right after the grasp)."""
+    first = next(e for e in trace.of_type("execute") if e["segment"] == 1)
+    return float(first["ee"][2]) - float(first["action"][2])
+
+
+def test_no_height_matching_for_a_handle() -> None:
+    _, trace = _carry(ToyRobot(), ExplorationConfig(num_grasp_modes=1, max_segment_attempts=1), handle=True)
+    assert not trace.of_type("carry_height")
+
+
+def test_height_tracking_adds_the_height_error_to_arm_candidates_only() -> None:
+    robot = ToyRobot()
+    ex = Explorer(robot, ToyRisk(robot), PredicateSuccess({}), ExplorationConfig())
+    step = np.zeros((3, 10))
+    step[0, 0] = 0.05  # an arm step
+    step[1, 9] = 1.0  # a gripper command
+    step[2, 6] = 0.1  # a base step
+    assert ex._height_tracked(step, 1) is step  # no reference outside a height-matched segment
+    robot.pos = np.array([0.0, 0.0, 0.97])
+    ex._height_ref = (1.0, np.array([0.0, 0.01, 0.02]))  # planned: 1.01 m after one step
+    out = ex._height_tracked(step, 1)
+    assert out[0, 2] == pytest.approx(0.04)  # 1.01 - 0.97
+    np.testing.assert_array_equal(out[1:], step[1:])
+
+
+def test_carry_height_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="carry_height_step"):
+        ExplorationConfig(carry_height_step=0.0)

@@ -148,6 +148,26 @@ def test_smoothed_translation_sums_to_the_smoothed_motion() -> None:
     )
 
 
+def test_stationary_segments_keep_the_wrists_start_pose_in_the_body_frame() -> None:
+    track = generate_demo("shelving", "brisk", seed=2, noise=TrackNoise(wrist_position_std=0.01))
+    segs = parse_track(track)
+    cfg = TranslationConfig()
+    w = int(round(cfg.smoothing_s * track.fps))
+    plan = translate(track, segs, cfg)
+    for seg, ps in zip(segs, plan.segments, strict=True):
+        if seg.type is SegmentType.NAVIGATION:
+            assert ps.wrist_start_body is None and ps.to_dict()["wrist_start_body"] is None
+            continue
+        start = ps.wrist_start_body
+        assert start is not None and not start.flags.writeable
+        if seg.verb is Verb.PLACE:  # the hip is still: the per-frame body frame at the first frame
+            np.testing.assert_allclose(start, wrist_in_body(track, seg.start_frame, seg.end_frame, w)[0])
+            pick = next(q for q in plan.segments if q.segment.verb is Verb.PICK).wrist_start_body
+            assert pick is not None and start[2] > pick[2] + 0.1  # carried up to the shelf's height
+    with pytest.raises(ValueError, match="wrist_start_body"):
+        type(plan.segments[0])(segs[0], (), plan.segments[0].success, wrist_start_body=np.zeros(3))
+
+
 def test_config_limits() -> None:
     with pytest.raises(ValueError, match="max_ee_translation"):
         TranslationConfig(max_ee_translation=0.2)

@@ -164,6 +164,10 @@ def bind(
                 target_body=target,
                 target_geom=target_geom,
                 human_approach=approach,
+                human_start_height=None if ps.wrist_start_body is None else float(ps.wrist_start_body[2]),
+                human_grasp_height=(
+                    None if ps.human_grasp is None else float(ps.human_grasp.wrist_pose_body[2])
+                ),
             )
         )
     return goals, PredicateSuccess(preds), index, warnings

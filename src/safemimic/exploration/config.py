@@ -18,6 +18,14 @@ class ExplorationConfig:
     # mode among them; its third mode came from the left, out of the right arm's reach.
     grasp_reach_filter: bool = True
     max_segment_attempts: int = 2  # resampled attempts of a segment with no grasp to fall back to
+    carry_height_match: bool = True  # not in the paper: a manipulation segment that finds a carried
+    # object lower than the human's was at its start (heights measured from the grasp) first raises it
+    # (explorer ``_height_matched``): the search's lowest-risk picks lift less than the human did
+    carry_height_tolerance: float = 0.03  # m of height difference left as it is
+    carry_height_step: float = 0.05  # m, at most, per vertical step (like the translation's spacing)
+    carry_height_track: bool = True  # not in the paper: in a segment so raised, every step's candidates
+    # also get the tool's height error to the human sequence's height profile added (the search's random
+    # walk drifts: shelving seed 100 sank 5 cm on the way in and pushed the item into the board's edge)
     check_success_every_action: bool = False  # the pseudocode checks success at trajectory ends only; True
     # also checks after every manipulation action and stops as soon as the goal holds (this leaves the arm
     # wherever the goal first held, e.g. a package barely lifted before driving off, so it is off by default)
@@ -165,6 +173,11 @@ class ExplorationConfig:
     )
 
     def __post_init__(self) -> None:
+        if self.carry_height_tolerance < 0 or self.carry_height_step <= 0:
+            raise ValueError(
+                "carry_height_tolerance must be >= 0 and carry_height_step > 0 (m), got "
+                f"{self.carry_height_tolerance} and {self.carry_height_step}"
+            )
         if self.kinematic_buffer < 0:
             raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")
         if not 0.0 <= self.handle_back_out <= 0.15:

@@ -67,6 +67,9 @@ class SegmentGoal:
         sampler: optional ``(rng, m) -> (m, T, 10)`` replacing the Gaussian around the human (the
             policy memory's predictions).
         grasp_prior: optional ``(obs) -> GraspCandidate | None`` (the policy memory's grasp).
+        human_start_height: grasping / manipulation: the human wrist's height (m, above the floor, as
+            the robot base frame's z) at the segment's start, or None.
+        human_grasp_height: grasping: the human wrist's height at contact onset, or None.
     """
 
     name: str
@@ -77,6 +80,8 @@ class SegmentGoal:
     human_approach: np.ndarray | None = None
     sampler: Callable[[np.random.Generator, int], np.ndarray] | None = None
     grasp_prior: Callable[[Any], GraspCandidate | None] | None = None
+    human_start_height: float | None = None
+    human_grasp_height: float | None = None
 
 
 @dataclass
@@ -241,6 +246,8 @@ class Explorer:
         self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _next_grasp
         self._reach_offset = 0  # set by _reach_grasp: where the next base offset search begins
         self._handle_held = False  # the last grasp segment took a handle (``_hold_mode``)
+        self._grasp_heights: tuple[float, float] | None = None  # (robot tool z, human wrist z) at the grasp
+        self._height_ref: tuple[float, np.ndarray] | None = None  # see _height_tracked
         self._kinematic = KinematicCheck(robot)
 
     # -- primitive steps ----------------------------------------------------------------------------
@@ -371,8 +378,9 @@ class Explorer:
         """Algorithm 1's recursive procedure on the (m, T, 10) samples from step ``t``."""
         if t >= samples.shape[1]:
             return self._succeeded(seg)
-        _, first = np.unique(samples[:, t], axis=0, return_index=True)
-        cands = samples[np.sort(first), t]  # identical candidates (gripper steps) once, sample order kept
+        step = self._height_tracked(samples[:, t], t)  # (m, 10)
+        _, first = np.unique(step, axis=0, return_index=True)
+        cands = step[np.sort(first)]  # identical candidates (gripper steps) once, sample order kept
         obs = self.robot.observe()
         state = _state_key(obs)
         known = [self._sensed_before(state, c) for c in cands]
@@ -380,7 +388,7 @@ class Explorer:
         q = self._q_safe(risks, cands)
         # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
         # nearer the human's action (sample 0) goes first, so a safe path stays close to the demonstration.
-        near = np.linalg.norm(cands - samples[0, t], axis=1)
+        near = np.linalg.norm(cands - step[0], axis=1)
         order = tie_order(q, near, self.config.risk_tie)
         eps = self.config.epsilon
         ev_c = self.trace.add(
@@ -450,7 +458,14 @@ class Explorer:
         if seg.sampler is not None:
             samples = np.asarray(seg.sampler(self.rng, m), dtype=np.float64)
         else:
-            samples = sample_around(seg.actions, m, self.config.sigma, self.rng)
+            samples = sample_around(self._height_matched(seg), m, self.config.sigma, self.rng)
+        try:
+            return self._explore_samples(seg, samples, after_arm)
+        finally:
+            self._height_ref = None
+
+    def _explore_samples(self, seg: SegmentGoal, samples: np.ndarray, after_arm: bool) -> bool:
+        """``_explore_segment`` on its (m, T, 10) ``samples``."""
         if samples.shape[1] == 0:
             return self._succeeded(seg)
         self._budget_used = 0
@@ -474,6 +489,72 @@ class Explorer:
         # successful drive with a back-out and undid the drive itself, so store_in_drawer and load_oven
         # drove back to the opened door and found no item to grasp)
         return ok
+
+    def _note_grasp(self, seg: SegmentGoal) -> None:
+        """Remember the tool's and the human wrist's heights at the grasp that just held (for
+        ``_height_matched``); None where either is unknown (a stub robot, a plan without the human's)."""
+        pose = getattr(self.robot, "ee_pose", None)
+        if pose is None or seg.human_grasp_height is None:
+            self._grasp_heights = None
+            return
+        self._grasp_heights = (float(pose()[2]), seg.human_grasp_height)
+
+    def _height_matched(self, seg: SegmentGoal) -> tuple[Action, ...]:
+        """``seg.actions``, after vertical tool steps that raise a carried object to the height the
+        human's was at when this segment began (``ExplorationConfig.carry_height_match``).
+
+        The human's hand rose ``h_start - h_grasp`` since its grasp; the robot's tool ``z - z_grasp``
+        (both above the floor, so the base's pose does not enter and grasp offsets cancel). The
+        lowest-risk-first search lifts less than the human (the pick's steps nearest to not moving
+        score lowest), and the segment's deltas, made for the human's height, then place the item
+        under the shelf board (shelving, seed 100: 17 cm short). Only for a manipulation segment with
+        a free object in a closed hand, and only upwards: an object held higher than the human's is
+        left for the segment to lower (boxing, seed 101: lowering first hit the box's wall). The steps
+        are sampled, SQF-checked and undone like the rest; the segment's candidates then follow the
+        human's height profile (``_height_tracked``)."""
+        c = self.config
+        heights = self._grasp_heights
+        pose = getattr(self.robot, "ee_pose", None)
+        if (
+            not c.carry_height_match
+            or seg.kind != MANIPULATION
+            or heights is None
+            or pose is None
+            or seg.human_start_height is None
+            or self._handle_held
+            or not self._gripper_closed()
+        ):
+            return seg.actions
+        z = float(pose()[2])
+        dz = (seg.human_start_height - heights[1]) - (z - heights[0])
+        if dz <= c.carry_height_tolerance:
+            return seg.actions  # high enough: lowering first would put a package into the box's wall
+        k = int(np.ceil(dz / c.carry_height_step - 1e-9))
+        self.trace.add("carry_height", segment=self._segment, dz=float(dz), steps=k)
+        actions = (*[Action.ee([0.0, 0.0, dz / k]) for _ in range(k)], *seg.actions)
+        if c.carry_height_track:
+            steps = np.array([a.ee_translation[2] for a in actions])
+            self._height_ref = (z, np.concatenate([[0.0], np.cumsum(steps)]))
+        return actions
+
+    def _height_tracked(self, step: np.ndarray, t: int) -> np.ndarray:
+        """(m, 10) the candidates of depth ``t`` with the tool's height error to the planned height
+        profile (``_height_ref``: where the human sequence, from the segment's start height, puts the
+        tool after ``t`` steps) added to their vertical translation (``carry_height_track``); arm
+        actions only, clipped to the limits. Unchanged outside a height-matched segment."""
+        ref = self._height_ref
+        pose = getattr(self.robot, "ee_pose", None)
+        if ref is None or pose is None:
+            return step
+        err = ref[0] + float(ref[1][t]) - float(pose()[2])
+        arm = np.any(step[:, 0:6] != 0.0, axis=1)
+        if abs(err) < 1e-3 or not np.any(arm):
+            return step
+        out = step.copy()
+        out[arm, 2] += err
+        for j in np.flatnonzero(arm):
+            out[j] = clip_to_limits(out[j])
+        return out
 
     def _release_if_planned(self, seg: SegmentGoal) -> None:
         """A manipulation segment whose plan ends with the human letting go (open, close, place) but
@@ -979,6 +1060,7 @@ class Explorer:
                         stopped = f"no grasp mode of {seg.name} worked"
                         break
                     grasp = ctx
+                    self._note_grasp(seg)
                     done[i] = reached[i] = True
                     outcomes[i] = SegmentOutcome(seg.name, True, self._segment_actions, ctx.tried - 1)
                     i += 1
@@ -1009,6 +1091,7 @@ class Explorer:
                     if not self._next_grasp(grasp, segments[grasp.index]):
                         stopped = f"no grasp mode of {segments[grasp.index].name} worked"
                         break
+                    self._note_grasp(segments[grasp.index])
                     done[grasp.index] = True
                     outcomes[grasp.index] = SegmentOutcome(
                         segments[grasp.index].name, True, 0, grasp.tried - 1

@@ -18,7 +18,9 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``drive_hand``: ``segment``, ``step`` (``lift`` before a drive that follows arm work, ``lower`` after
   it), ``risks`` ([K]), ``q_safe``, ``executed`` (False: predicted unsafe, skipped);
 * ``release``: ``segment``, ``risks`` ([K]), ``q_safe``, ``executed``: the planned release of a
-  manipulation segment whose goal held before the plan's last step (the gripper opened then).
+  manipulation segment whose goal held before the plan's last step (the gripper opened then);
+* ``carry_height``: ``segment``, ``dz`` (m), ``steps``: vertical tool steps put before a manipulation
+  segment's actions to bring a carried object to the human's height (``carry_height_match``).
 """
 
 from __future__ import annotations
@@ -29,7 +31,17 @@ from pathlib import Path
 from typing import Any
 
 TRACE_VERSION = 1
-EVENT_TYPES = ("candidates", "execute", "backtrack", "grasp_mode", "segment", "look", "drive_hand", "release")
+EVENT_TYPES = (
+    "candidates",
+    "execute",
+    "backtrack",
+    "grasp_mode",
+    "segment",
+    "look",
+    "drive_hand",
+    "release",
+    "carry_height",
+)
 
 
 @dataclass

@@ -105,12 +105,24 @@ class PlannedSegment:
             starts (close) or ends (open).
         success: the semantic goal to check after the segment.
         human_grasp: for grasping segments, the human grasp at contact onset.
+        wrist_start_body: for grasping / manipulation segments, (7,) the human wrist pose (position
+            m, quaternion wxyz) in the body frame B at the segment's first frame: its height is
+            measured from the floor like the robot's base frame (the explorer matches a carried
+            object's height to it, ``ExplorationConfig.carry_height_match``).
     """
 
     segment: ParsedSegment
     actions: tuple[Action, ...]
     success: SuccessSpec
     human_grasp: HumanGrasp | None = None
+    wrist_start_body: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.wrist_start_body is not None:
+            w = _ro(self.wrist_start_body)
+            if w.shape != (7,) or not np.all(np.isfinite(w)):
+                raise ValueError(f"wrist_start_body must be 7 finite numbers (xyz + wxyz), got {w!r}")
+            object.__setattr__(self, "wrist_start_body", w)
 
     @property
     def num_actions(self) -> int:
@@ -127,6 +139,7 @@ class PlannedSegment:
         d["num_actions"] = self.num_actions
         d["success"] = self.success.name
         d["human_grasp"] = None if self.human_grasp is None else self.human_grasp.to_dict()
+        d["wrist_start_body"] = None if self.wrist_start_body is None else self.wrist_start_body.tolist()
         return d
 
 

@@ -12,6 +12,7 @@
   action exceeds 0.15 m (paper) or the rotation limit. The translations sum exactly to the wrist
   displacement in B and the rotations compose exactly to its rotation.
 * The human grasp (wrist pose at contact onset in B and the object's position in B) is kept.
+* So is the wrist pose in B at each stationary segment's start (its height above the floor).
 """
 
 from __future__ import annotations
@@ -261,6 +262,7 @@ def translate_segment(
     w = max(0, int(round(cfg.smoothing_s * track.fps)))
     s, e = segment.start_frame, min(segment.end_frame, track.num_frames - 1)
     actions: list[Action]
+    wrist_start = None
     if segment.type is SegmentType.NAVIGATION:
         actions = base_actions(hip_poses(track, s, e, w), cfg)
     else:
@@ -270,7 +272,9 @@ def translate_segment(
         turned = float(abs(hp[-1, 2] - hp[0, 2]))
         if moved > cfg.body_motion_threshold[0] or turned > cfg.body_motion_threshold[1]:
             mode = "segment_start"
-        actions = ee_actions(wrist_in_body(track, s, e, w, mode), cfg)
+        wrist = wrist_in_body(track, s, e, w, mode)  # (N, 7)
+        wrist_start = wrist[0]
+        actions = ee_actions(wrist, cfg)
         if segment.verb is Verb.REACH_FOR_AND_GRASP:
             actions.append(Action.close_gripper())
         elif segment.verb in _RELEASE_VERBS:
@@ -280,6 +284,7 @@ def translate_segment(
         actions=tuple(actions),
         success=SuccessSpec.from_label(segment.label),
         human_grasp=human_grasp(track, segment, view),
+        wrist_start_body=wrist_start,
     )
 
 
