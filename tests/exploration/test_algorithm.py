@@ -710,3 +710,46 @@ def test_height_tracking_adds_the_height_error_to_arm_candidates_only() -> None:
 def test_carry_height_settings_are_checked() -> None:
     with pytest.raises(ValueError, match="carry_height_step"):
         ExplorationConfig(carry_height_step=0.0)
+
+
+@dataclasses.dataclass
+class _NextToTable(ToyRobot):
+    """A base (x, y) that starts right at a table ahead (x > -0.02): a sideways drive there scrapes it."""
+
+    base: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(2))
+
+    def act(self, action: Action) -> ActionOutcome:
+        if action.moves_base:
+            self.base = self.base + action.base_twist[:2]
+            return ActionOutcome(action, 0.5, 0.0, 0.0, self.held_mode >= 0)
+        return super().act(action)
+
+
+class _TableRisk(ToyRisk):
+    def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
+        out = super().risks(obs, actions)
+        robot = self.robot
+        assert isinstance(robot, _NextToTable)
+        out[:, 1] = np.where((robot.base[0] > -0.02) & (actions[:, 7] != 0.0), 0.9, out[:, 1])
+        return out
+
+
+def _sideways(config: ExplorationConfig) -> tuple[_NextToTable, bool, Trace]:
+    robot = _NextToTable()
+    goal = PredicateSuccess({"go": lambda: robot.base[1] >= 0.15})
+    seg = SegmentGoal("go", "navigation", actions=(Action.base(0.0, 0.1), Action.base(0.0, 0.1)))
+    trace = Trace()
+    res = Explorer(robot, _TableRisk(robot), goal, config, trace=trace, seed=1).run([seg])
+    return robot, res.success, trace
+
+
+def test_a_drive_blocked_from_its_first_step_steps_back_tries_again_and_returns() -> None:
+    robot, ok, trace = _sideways(ExplorationConfig())
+    assert ok
+    steps = trace.of_type("drive_base")
+    assert [e["step"] for e in steps] == ["back_off", "return"] and all(e["executed"] for e in steps)
+    assert robot.base[0] == pytest.approx(0.0, abs=0.15)  # back where the human's drive put it (noise)
+    off = ExplorationConfig(drive_back_off=0.0, max_segment_attempts=1)
+    assert not _sideways(off)[1]
+    with pytest.raises(ValueError, match="drive_back_off"):
+        ExplorationConfig(drive_back_off=0.5)

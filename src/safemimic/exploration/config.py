@@ -89,6 +89,9 @@ class ExplorationConfig:
     # first backs out this far along its approach (SQF-checked, as a person steps the hand back), and
     # stays back once the drive succeeds (a failed drive undoes it with its own steps, so a retry backs
     # out once more from the same place). 0 turns it off; at most 0.15 m (one action). Not in the paper.
+    drive_back_off: float = 0.1  # m; not in the paper: a drive none of whose first steps is predicted
+    # safe is tried once more after the base steps back this far (SQF-checked, trace event drive_base;
+    # undone with the drive if that fails too); 0 turns it off
     handle_back_out: float = 0.12  # m
     released_opening: float = 0.08  # m: a gripper opened wider counts as open (fully open: 0.09); a
     # manipulation segment whose goal held before its planned release still releases (not in the paper)
@@ -180,6 +183,10 @@ class ExplorationConfig:
             )
         if self.kinematic_buffer < 0:
             raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")
+        if not 0.0 <= self.drive_back_off <= 0.25:
+            raise ValueError(
+                f"drive_back_off must be in [0, 0.25] m (one base action), got {self.drive_back_off}"
+            )
         if not 0.0 <= self.handle_back_out <= 0.15:
             raise ValueError(
                 f"handle_back_out must be in [0, 0.15] m (one end-effector action), "

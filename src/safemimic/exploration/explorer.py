@@ -478,12 +478,23 @@ class Explorer:
                 backed = self._hand_step(back, "back_out")  # stays back after a successful drive
         elif seg.kind == NAVIGATION and after_arm and lift > 0:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
+        explored = self.explored
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
+        stepped = False
+        if not ok and seg.kind == NAVIGATION and self.explored == explored and self.config.drive_back_off > 0:
+            # No first step of the drive was safe (the base's footprint is wider than the human's: it
+            # stands where the human did, next to the table): step back from what is ahead, try again.
+            d = self.config.drive_back_off
+            stepped = self._traced_step(Action.base(-d, 0.0, 0.0), "drive_base", step="back_off")
+            if stepped:
+                ok = self._safe_explore(samples, 0, seg)
+            if ok:  # where the human stood relative to what it came to, if that is predicted safe
+                self._traced_step(Action.base(d, 0.0, 0.0), "drive_base", step="return")
         if ok and seg.kind == MANIPULATION:
             self._release_if_planned(seg)
         if ok and lifted:
             self._hand_step(Action.ee([0.0, 0.0, -lift]), "lower")  # kept up if predicted unsafe
-        elif not ok and (lifted or backed):
+        elif not ok and (lifted or backed or stepped):
             self._unwind(mark)  # only the lift / back-out is left: a failed safe_explore undid its steps
         # (a successful drive keeps its back-out; until 2026-12-13 this branch also ran after a
         # successful drive with a back-out and undid the drive itself, so store_in_drawer and load_oven

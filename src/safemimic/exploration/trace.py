@@ -20,7 +20,9 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``release``: ``segment``, ``risks`` ([K]), ``q_safe``, ``executed``: the planned release of a
   manipulation segment whose goal held before the plan's last step (the gripper opened then);
 * ``carry_height``: ``segment``, ``dz`` (m), ``steps``: vertical tool steps put before a manipulation
-  segment's actions to bring a carried object to the human's height (``carry_height_match``).
+  segment's actions to bring a carried object to the human's height (``carry_height_match``);
+* ``drive_base``: ``segment``, ``step`` (``back_off``), ``risks``, ``q_safe``, ``executed``: the base's
+  step back before a drive none of whose first steps was predicted safe (``drive_back_off``).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ EVENT_TYPES = (
     "drive_hand",
     "release",
     "carry_height",
+    "drive_base",
 )
 
 
