@@ -753,3 +753,18 @@ def test_a_drive_blocked_from_its_first_step_steps_back_tries_again_and_returns(
     assert not _sideways(off)[1]
     with pytest.raises(ValueError, match="drive_back_off"):
         ExplorationConfig(drive_back_off=0.5)
+
+
+def test_no_step_back_while_the_wrist_feels_the_hand_pushed() -> None:
+    @dataclasses.dataclass
+    class Pressed(_NextToTable):
+        def observe(self, dense: bool = False) -> Any:
+            return dataclasses.replace(super().observe(dense), ft_bin=5)  # the hand against furniture
+
+    robot = Pressed()
+    goal = PredicateSuccess({"go": lambda: robot.base[1] >= 0.15})
+    seg = SegmentGoal("go", "navigation", actions=(Action.base(0.0, 0.1), Action.base(0.0, 0.1)))
+    trace = Trace()
+    cfg = ExplorationConfig(max_segment_attempts=1)
+    assert not Explorer(robot, _TableRisk(robot), goal, cfg, trace=trace, seed=1).run([seg]).success
+    assert not trace.of_type("drive_base") and robot.base[0] == 0.0

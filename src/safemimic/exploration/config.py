@@ -92,6 +92,8 @@ class ExplorationConfig:
     drive_back_off: float = 0.1  # m; not in the paper: a drive none of whose first steps is predicted
     # safe is tried once more after the base steps back this far (SQF-checked, trace event drive_base;
     # undone with the drive if that fails too); 0 turns it off
+    drive_back_off_max_ft_bin: int = 1  # only while the wrist's F/T bin is at most this (of 0-5: under a
+    # quarter of the limit, a carried object's weight): a hand touching furniture is not dragged along
     handle_back_out: float = 0.12  # m
     released_opening: float = 0.08  # m: a gripper opened wider counts as open (fully open: 0.09); a
     # manipulation segment whose goal held before its planned release still releases (not in the paper)

@@ -478,12 +478,11 @@ class Explorer:
                 backed = self._hand_step(back, "back_out")  # stays back after a successful drive
         elif seg.kind == NAVIGATION and after_arm and lift > 0:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
-        explored = self.explored
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
         stepped = False
-        if not ok and seg.kind == NAVIGATION and self.explored == explored and self.config.drive_back_off > 0:
-            # No first step of the drive was safe (the base's footprint is wider than the human's: it
-            # stands where the human did, next to the table): step back from what is ahead, try again.
+        if not ok and seg.kind == NAVIGATION and self._may_back_off():
+            # No safe way along the drive (the base's footprint is wider than the human's: it stands
+            # where the human did, next to the table): step back from what is ahead, try again.
             d = self.config.drive_back_off
             stepped = self._traced_step(Action.base(-d, 0.0, 0.0), "drive_base", step="back_off")
             if stepped:
@@ -500,6 +499,13 @@ class Explorer:
         # successful drive with a back-out and undid the drive itself, so store_in_drawer and load_oven
         # drove back to the opened door and found no item to grasp)
         return ok
+
+    def _may_back_off(self) -> bool:
+        """Whether a failed drive may step back (``drive_back_off``): on, and the wrist senses nothing
+        pushing the hand (F/T bin <= ``drive_back_off_max_ft_bin``; a hand against the counter would be
+        dragged along its edge: fill_pot seed 100)."""
+        c = self.config
+        return c.drive_back_off > 0 and int(self.robot.observe().ft_bin) <= c.drive_back_off_max_ft_bin
 
     def _note_grasp(self, seg: SegmentGoal) -> None:
         """Remember the tool's and the human wrist's heights at the grasp that just held (for
