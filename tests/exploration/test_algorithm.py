@@ -629,7 +629,9 @@ def test_handle_back_out_is_one_action_at_most() -> None:
         ExplorationConfig(handle_back_out=0.2)
 
 
-def _carry(robot: ToyRobot, config: ExplorationConfig, handle: bool = False) -> tuple[bool, Trace]:
+def _carry(
+    robot: ToyRobot, config: ExplorationConfig, handle: bool = False, sinking: bool = False
+) -> tuple[bool, Trace]:
     """Grasp (human wrist at 0.7 m), then a place the human began 0.4 m higher: two 5 cm steps forward
     and let go; the place holds if the tool rose at least 0.3 m since the grasp."""
     grasped_at: list[float] = []  # the tool's height when the gripper closed
@@ -638,7 +640,10 @@ def _carry(robot: ToyRobot, config: ExplorationConfig, handle: bool = False) -> 
         def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
             if robot.held_mode >= 0 and not grasped_at:
                 grasped_at.append(float(robot.pos[2]))
-            return super().risks(obs, actions)
+            out = super().risks(obs, actions)
+            if sinking:  # the lower a candidate goes, the safer it looks: the search sinks
+                out[:, 3] = np.clip(0.4 + 3.0 * actions[:, 2], 0.0, 0.69)
+            return out
 
     goal = PredicateSuccess(
         {
@@ -748,7 +753,7 @@ def test_a_drive_blocked_from_its_first_step_steps_back_tries_again_and_returns(
     assert ok
     steps = trace.of_type("drive_base")
     assert [e["step"] for e in steps] == ["back_off", "return"] and all(e["executed"] for e in steps)
-    assert robot.base[0] == pytest.approx(0.0, abs=0.15)  # back where the human's drive put it (noise)
+    assert robot.base[0] == pytest.approx(0.0, abs=1e-9)  # back where the human's drive put it
     off = ExplorationConfig(drive_back_off=0.0, max_segment_attempts=1)
     assert not _sideways(off)[1]
     with pytest.raises(ValueError, match="drive_back_off"):
@@ -768,3 +773,60 @@ def test_no_step_back_while_the_wrist_feels_the_hand_pushed() -> None:
     cfg = ExplorationConfig(max_segment_attempts=1)
     assert not Explorer(robot, _TableRisk(robot), goal, cfg, trace=trace, seed=1).run([seg]).success
     assert not trace.of_type("drive_base") and robot.base[0] == 0.0
+
+
+def test_height_tracking_keeps_a_sinking_search_on_the_humans_height() -> None:
+    robot = ToyRobot()
+    ok, trace = _carry(robot, ExplorationConfig(num_grasp_modes=1), sinking=True)
+    assert ok and robot.pos[2] - ex_grasp_z(trace) >= 0.3  # the last pick's sinking only
+    # without it the lowest-risk picks sink below the place's height and the place fails
+    cfg = ExplorationConfig(num_grasp_modes=1, carry_height_track=False, max_segment_attempts=1)
+    assert not _carry(ToyRobot(), cfg, sinking=True)[0]
+
+
+@dataclasses.dataclass
+class _TurningBase(ToyRobot):
+    """A base pose (x, y, yaw) in the world; base actions are body-frame steps (turn first, small)."""
+
+    base: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+
+    def observe(self, dense: bool = False) -> Any:
+        return dataclasses.replace(super().observe(dense), base_pose=self.base.copy())
+
+    def act(self, action: Action) -> ActionOutcome:
+        if action.moves_base:
+            dx, dy, dyaw = action.base_twist
+            c, s = np.cos(self.base[2]), np.sin(self.base[2])
+            self.base = self.base + np.array([c * dx - s * dy, s * dx + c * dy, dyaw])
+            return ActionOutcome(action, 0.5, 0.0, 0.0, self.held_mode >= 0)
+        return super().act(action)
+
+
+def test_the_step_forward_after_a_turning_drive_goes_back_along_the_old_heading() -> None:
+    robot = _TurningBase()
+
+    class TurnBlockedAtTheTable(ToyRisk):
+        def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
+            out = super().risks(obs, actions)
+            out[:, 1] = np.where((robot.base[0] > -0.02) & (actions[:, 8] != 0.0), 0.9, 0.0)
+            return out
+
+    goal = PredicateSuccess({"turn": lambda: robot.base[2] > 1.4})
+    seg = SegmentGoal("turn", "navigation", actions=(Action.base(0.0, 0.0, np.pi / 2),))
+    trace = Trace()
+    ex = Explorer(robot, TurnBlockedAtTheTable(robot), goal, ExplorationConfig(), trace=trace, seed=0)
+    assert ex.run([seg]).success
+    assert [e["step"] for e in trace.of_type("drive_base")] == ["back_off", "return"]
+    np.testing.assert_allclose(robot.base[:2], [0.0, 0.0], atol=0.02)  # where it stood, not 14 cm off
+
+
+def test_a_step_forward_that_breaks_the_drives_goal_is_undone() -> None:
+    robot = _NextToTable()
+    # the goal holds only while the base stands back from the table (x < -0.05) and has moved sideways
+    goal = PredicateSuccess({"go": lambda: robot.base[1] >= 0.15 and robot.base[0] < -0.05})
+    seg = SegmentGoal("go", "navigation", actions=(Action.base(0.0, 0.1), Action.base(0.0, 0.1)))
+    trace = Trace()
+    ex = Explorer(robot, _TableRisk(robot), goal, ExplorationConfig(), trace=trace, seed=1)
+    assert ex.run([seg]).success
+    back = trace.of_type("drive_base")[-1]
+    assert back["step"] == "return" and back["undone"] and robot.base[0] < -0.05

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from safemimic.world.action import MAX_EE_TRANSLATION
+from safemimic.world.observation import NUM_FT_BINS
+
 
 @dataclass(frozen=True)
 class ExplorationConfig:
@@ -89,9 +92,9 @@ class ExplorationConfig:
     # first backs out this far along its approach (SQF-checked, as a person steps the hand back), and
     # stays back once the drive succeeds (a failed drive undoes it with its own steps, so a retry backs
     # out once more from the same place). 0 turns it off; at most 0.15 m (one action). Not in the paper.
-    drive_back_off: float = 0.1  # m; not in the paper: a drive none of whose first steps is predicted
-    # safe is tried once more after the base steps back this far (SQF-checked, trace event drive_base;
-    # undone with the drive if that fails too); 0 turns it off
+    drive_back_off: float = 0.1  # m; not in the paper: a failed drive is tried once more after the base
+    # steps back this far (SQF-checked, trace event drive_base; forward again after a success, undone
+    # with the drive if the retry fails too); 0 turns it off
     drive_back_off_max_ft_bin: int = 1  # only while the wrist's F/T bin is at most this (of 0-5: under a
     # quarter of the limit, a carried object's weight): a hand touching furniture is not dragged along
     handle_back_out: float = 0.12  # m
@@ -178,16 +181,20 @@ class ExplorationConfig:
     )
 
     def __post_init__(self) -> None:
-        if self.carry_height_tolerance < 0 or self.carry_height_step <= 0:
+        if self.carry_height_tolerance < 0 or not 0 < self.carry_height_step <= MAX_EE_TRANSLATION:
             raise ValueError(
-                "carry_height_tolerance must be >= 0 and carry_height_step > 0 (m), got "
-                f"{self.carry_height_tolerance} and {self.carry_height_step}"
+                "carry_height_tolerance must be >= 0 and carry_height_step in (0, "
+                f"{MAX_EE_TRANSLATION}] m (one end-effector action), got {self.carry_height_tolerance} "
+                f"and {self.carry_height_step}"
             )
         if self.kinematic_buffer < 0:
             raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")
         if not 0.0 <= self.drive_back_off <= 0.25:
+            raise ValueError(f"drive_back_off must be in [0, 0.25] m (a step), got {self.drive_back_off}")
+        if not 0 <= self.drive_back_off_max_ft_bin < NUM_FT_BINS:
             raise ValueError(
-                f"drive_back_off must be in [0, 0.25] m (one base action), got {self.drive_back_off}"
+                f"drive_back_off_max_ft_bin must be an F/T bin in [0, {NUM_FT_BINS - 1}], "
+                f"got {self.drive_back_off_max_ft_bin}"
             )
         if not 0.0 <= self.handle_back_out <= 0.15:
             raise ValueError(

@@ -453,7 +453,10 @@ class Explorer:
         """One segment's ``safe_explore``; ``after_arm``: the arm was used since the last drive (a
         navigation segment then lifts the hand first, see ``ExplorationConfig.drive_hand_lift``, or, after
         letting go of a handle, backs it out along its approach, ``handle_back_out``). A failed drive
-        undoes the lift or back-out with its own steps."""
+        is retried once from a step back (``drive_back_off``), then undoes the lift, back-out and step
+        back with its own steps. A manipulation segment carrying an object first raises it to the
+        human's height (``carry_height_match``). A segment with a policy-memory ``sampler`` samples
+        around the memory's prediction and gets no height matching."""
         m = self.config.num_samples
         if seg.sampler is not None:
             samples = np.asarray(seg.sampler(self.rng, m), dtype=np.float64)
@@ -483,29 +486,52 @@ class Explorer:
         if not ok and seg.kind == NAVIGATION and self._may_back_off():
             # No safe way along the drive (the base's footprint is wider than the human's: it stands
             # where the human did, next to the table): step back from what is ahead, try again.
-            d = self.config.drive_back_off
-            stepped = self._traced_step(Action.base(-d, 0.0, 0.0), "drive_base", step="back_off")
-            if stepped:
-                ok = self._safe_explore(samples, 0, seg)
-            if ok:  # where the human stood relative to what it came to, if that is predicted safe
-                self._traced_step(Action.base(d, 0.0, 0.0), "drive_base", step="return")
+            stepped, ok = self._backed_off_retry(samples, seg)
         if ok and seg.kind == MANIPULATION:
             self._release_if_planned(seg)
         if ok and lifted:
             self._hand_step(Action.ee([0.0, 0.0, -lift]), "lower")  # kept up if predicted unsafe
         elif not ok and (lifted or backed or stepped):
-            self._unwind(mark)  # only the lift / back-out is left: a failed safe_explore undid its steps
+            self._unwind(mark)  # only the lift / back-out / base step back is left: a failed safe_explore
+            # undid its own steps
         # (a successful drive keeps its back-out; until 2026-12-13 this branch also ran after a
         # successful drive with a back-out and undid the drive itself, so store_in_drawer and load_oven
         # drove back to the opened door and found no item to grasp)
         return ok
 
     def _may_back_off(self) -> bool:
-        """Whether a failed drive may step back (``drive_back_off``): on, and the wrist senses nothing
-        pushing the hand (F/T bin <= ``drive_back_off_max_ft_bin``; a hand against the counter would be
-        dragged along its edge: fill_pot seed 100)."""
+        """Whether a failed drive may step back (``drive_back_off``): on, no handle held in a closed
+        hand, and the wrist senses nothing pushing the hand (F/T bin <= ``drive_back_off_max_ft_bin``; a
+        hand against the counter would be dragged along its edge: fill_pot seed 100)."""
         c = self.config
-        return c.drive_back_off > 0 and int(self.robot.observe().ft_bin) <= c.drive_back_off_max_ft_bin
+        if c.drive_back_off <= 0 or (self._handle_held and self._gripper_closed()):
+            return False
+        return int(getattr(self.robot.observe(), "ft_bin", 0)) <= c.drive_back_off_max_ft_bin
+
+    def _backed_off_retry(self, samples: np.ndarray, seg: SegmentGoal) -> tuple[bool, bool]:
+        """The base steps ``drive_back_off`` straight back (SQF-checked) and the drive's ``safe_explore``
+        runs again; after a success the base steps the same distance forward along the heading it had
+        when it stepped back (in the present base frame: a turn in the drive is accounted for), if that
+        is predicted safe and the goal still holds there (else that step is undone). Returns (stepped
+        back, drive achieved); the caller unwinds the step back when the retry fails."""
+        d = self.config.drive_back_off
+        yaw0 = self._base_yaw()
+        if not self._traced_step(Action.base(-d, 0.0, 0.0), "drive_base", step="back_off"):
+            return False, False
+        if not self._safe_explore(samples, 0, seg):
+            return True, False
+        turn = yaw0 - self._base_yaw()
+        forward = Action.base(d * np.cos(turn), d * np.sin(turn), 0.0)
+        # "near the goal" may have held only where the base stood back: then the step is undone
+        if self._traced_step(forward, "drive_base", step="return") and not self._succeeded(seg):
+            self._undo_last(count=False)
+            self.trace.of_type("drive_base")[-1]["undone"] = True
+        return True, True
+
+    def _base_yaw(self) -> float:
+        """The base's odometry yaw (rad), 0 for a robot that reports none."""
+        pose = getattr(self.robot.observe(), "base_pose", None)
+        return 0.0 if pose is None else float(np.asarray(pose, dtype=np.float64).reshape(-1)[2])
 
     def _note_grasp(self, seg: SegmentGoal) -> None:
         """Remember the tool's and the human wrist's heights at the grasp that just held (for

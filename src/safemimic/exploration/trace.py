@@ -21,8 +21,10 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   manipulation segment whose goal held before the plan's last step (the gripper opened then);
 * ``carry_height``: ``segment``, ``dz`` (m), ``steps``: vertical tool steps put before a manipulation
   segment's actions to bring a carried object to the human's height (``carry_height_match``);
-* ``drive_base``: ``segment``, ``step`` (``back_off``), ``risks``, ``q_safe``, ``executed``: the base's
-  step back before a drive none of whose first steps was predicted safe (``drive_back_off``).
+* ``drive_base``: ``segment``, ``step`` (``back_off`` | ``return``), ``risks``, ``q_safe``,
+  ``executed`` and optionally ``sensed`` / ``kinematic`` (as ``drive_hand``), ``undone`` (the return
+  broke the drive's goal): the base's step back before retrying a failed drive and its step forward
+  after the retry succeeded (``drive_back_off``).
 """
 
 from __future__ import annotations
