@@ -89,6 +89,28 @@ def test_interrupted_write_leaves_no_half_episode(tmp_path: Path) -> None:
         assert f["points"].shape[0] == 12 and f.attrs["num_pairs"] == 12
 
 
+def test_a_write_killed_inside_a_compressed_chunk_is_salvaged(tmp_path: Path) -> None:
+    # A process SIGKILLed while HDF5 rewrote the `points` chunk that also held committed rows leaves
+    # that chunk undecodable (seen in tests/safety/test_collect.py's kill test); emulate it by
+    # overwriting the chunk's bytes, then resume.
+    path = write_synthetic(tmp_path / "d.h5", [1, 2, 3, 4, 5, 6])  # 6 x 8 pairs; chunks of 32 rows
+    with h5py.File(path) as f:
+        info = f["points"].id.get_chunk_info_by_coord((32, 0, 0))  # rows 32-47: episodes 5 and 6
+    with open(path, "r+b") as raw:
+        raw.seek(info.byte_offset)
+        raw.write(b"\x00" * info.size)
+    with (
+        pytest.warns(UserWarning, match="kept the first 4 of 6 episodes"),
+        SafetyDatasetWriter(path, num_points=NUM_POINTS) as w,
+    ):
+        assert w.episode_seeds == {1, 2, 3, 4}  # 5 and 6 are collected again
+        for seed in (5, 6):
+            w.write_episode(synthetic_episode(seed, 8, NUM_POINTS))
+    ds = SafetyDataset(path)
+    assert sorted(ds.episode_seeds.tolist()) == [1, 2, 3, 4, 5, 6] and len(ds) == 48
+    assert not path.with_name(path.name + ".salvage").exists()
+
+
 def test_failed_write_changes_nothing(tmp_path: Path) -> None:
     path = write_synthetic(tmp_path / "d.h5", [1])
     bad = dataclasses.replace(synthetic_episode(2, 4, NUM_POINTS), labels=np.zeros((4, 5), np.uint8))

@@ -12,7 +12,8 @@ The schema is documented in ``docs/safety_dataset.md``; :data:`FORMAT_VERSION` i
 
 Writing is append-only and per whole episode (:class:`SafetyDatasetWriter`): the pair rows are
 written first and the commit counters last, so a collection interrupted in the middle of a write
-leaves rows past the counters, which every reader ignores and the next writer truncates.
+leaves rows past the counters, which every reader ignores and the next writer truncates (and where the
+kill damaged a compressed chunk holding committed rows, the next writer keeps the episodes before it).
 Reading (:class:`SafetyDataset`) loads one split into memory and validates the schema.
 """
 
@@ -310,8 +311,11 @@ class SafetyDatasetWriter:
 
     One process writes a file at a time (HDF5 locking refuses a second writer). Kill-safety: an
     exception or a signal during :meth:`write_episode` leaves rows past the commit counters, which
-    are ignored and truncated on the next open; a crash of the machine while HDF5 flushes its own
-    metadata can still damage the file, so long collections should write one file per worker.
+    are ignored and truncated on the next open; a process killed while HDF5 rewrote a compressed chunk
+    that also held committed rows leaves that chunk undecodable, and the next open keeps the episodes
+    before it (copied into a fresh file that replaces this one, with a warning) so they are collected
+    again; a crash of the machine while HDF5 flushes its own metadata can still damage the file beyond
+    that, so long collections should write one file per worker.
     """
 
     def __init__(self, path: str | Path, num_points: int = DEFAULT_NUM_POINTS) -> None:
@@ -331,6 +335,7 @@ class SafetyDatasetWriter:
                     f"{self.path}: the file holds clouds of {layout.num_points} points, the writer was asked "
                     f"for {num_points}; write to another file or resample the clouds"
                 )
+            layout = self._salvage(layout)
             self._truncate_uncommitted(layout)
             self.num_points = layout.num_points
             self.num_pairs = layout.num_pairs
@@ -378,6 +383,62 @@ class SafetyDatasetWriter:
         f.attrs["num_pairs"] = 0
         f.attrs["num_episodes"] = 0
         f.flush()
+
+    def _readable_prefix(self, committed: int, names: Iterable[str]) -> int:
+        """Rows ``[0, n)`` of every dataset in ``names`` that read back, n <= ``committed``: the tail
+        chunks are read (the last one first) until one decodes. A process killed while HDF5 rewrote a
+        compressed chunk that also held committed rows leaves that chunk undecodable."""
+        good = committed
+        for name in names:
+            ds = self._file[name]
+            step = int(ds.chunks[0]) if ds.chunks else max(committed, 1)
+            end = min(good, committed)
+            while end > 0:
+                start = (end - 1) // step * step
+                try:
+                    ds[start:end]
+                    break
+                except OSError:
+                    end = start
+            good = min(good, end)
+        return good
+
+    def _salvage(self, layout: _Layout) -> _Layout:
+        """The committed layout, or, where an interrupted write damaged committed rows, the episodes
+        before the damage, copied into a fresh file that replaces this one (the dropped episodes are not
+        in ``episode_seeds``, so a resumed collection collects them again, deterministically)."""
+        pairs = self._readable_prefix(layout.num_pairs, _PAIR_FIELDS)
+        eps = self._readable_prefix(layout.num_episodes, _EPISODE_FIELDS)
+        if pairs == layout.num_pairs and eps == layout.num_episodes:
+            return layout
+        ends = self._file["episode_start"][:eps] + self._file["episode_length"][:eps]
+        keep = int(np.searchsorted(ends, pairs, side="right"))  # episodes entirely before the damage
+        keep_pairs = int(ends[keep - 1]) if keep else 0
+        tmp = self.path.with_name(self.path.name + ".salvage")
+        with h5py.File(tmp, "w") as dst:
+            src, self._file = self._file, dst
+            try:
+                self._create(layout.num_points)
+            finally:
+                self._file = src
+            for key, value in src.attrs.items():
+                if key not in ("num_pairs", "num_episodes"):
+                    dst.attrs[key] = value
+            for group, rows in ((_PAIR_FIELDS, keep_pairs), (_EPISODE_FIELDS, keep)):
+                for name in group:
+                    dst[name].resize(rows, axis=0)
+                    for a in range(0, rows, 4096):  # blocks: a large file is not read at once
+                        dst[name][a : min(rows, a + 4096)] = src[name][a : min(rows, a + 4096)]
+            dst.attrs["num_pairs"], dst.attrs["num_episodes"] = keep_pairs, keep
+        self._file.close()
+        tmp.replace(self.path)
+        self._file = _open(self.path, "a")
+        warnings.warn(
+            f"{self.path}: an interrupted write damaged committed rows; kept the first {keep} of "
+            f"{layout.num_episodes} episodes ({keep_pairs} pairs), the others will be collected again",
+            stacklevel=3,
+        )
+        return _Layout(layout.num_points, keep_pairs, keep)
 
     def _truncate_uncommitted(self, layout: _Layout) -> None:
         """Drop rows past the commit counters (left by an interrupted write)."""
