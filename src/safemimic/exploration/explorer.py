@@ -483,10 +483,12 @@ class Explorer:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
         stepped = False
-        if not ok and seg.kind == NAVIGATION and self._may_back_off():
-            # No safe way along the drive (the base's footprint is wider than the human's: it stands
-            # where the human did, next to the table): step back from what is ahead, try again.
-            stepped, ok = self._backed_off_retry(samples, seg)
+        if not ok and seg.kind == NAVIGATION and self.config.drive_back_off > 0:
+            obs = self.robot.observe()
+            if self._may_back_off(obs):
+                # No safe way along the drive (the base's footprint is wider than the human's: it
+                # stands where the human did, next to the table): step back from what is ahead, retry.
+                stepped, ok = self._backed_off_retry(samples, seg, self._base_yaw(obs))
         if ok and seg.kind == MANIPULATION:
             self._release_if_planned(seg)
         if ok and lifted:
@@ -499,38 +501,40 @@ class Explorer:
         # drove back to the opened door and found no item to grasp)
         return ok
 
-    def _may_back_off(self) -> bool:
-        """Whether a failed drive may step back (``drive_back_off``): on, no handle held in a closed
-        hand, and the wrist senses nothing pushing the hand (F/T bin <= ``drive_back_off_max_ft_bin``; a
-        hand against the counter would be dragged along its edge: fill_pot seed 100)."""
-        c = self.config
-        if c.drive_back_off <= 0 or (self._handle_held and self._gripper_closed()):
+    def _may_back_off(self, obs: Any) -> bool:
+        """Whether a failed drive may step back (``drive_back_off``) from where ``obs`` was taken: no
+        handle held in a closed hand, and the wrist senses nothing pushing the hand (F/T bin <=
+        ``drive_back_off_max_ft_bin``; a hand against the counter would be dragged along its edge:
+        fill_pot seed 100)."""
+        if self._handle_held and self._gripper_closed():
             return False
-        return int(getattr(self.robot.observe(), "ft_bin", 0)) <= c.drive_back_off_max_ft_bin
+        return int(getattr(obs, "ft_bin", 0)) <= self.config.drive_back_off_max_ft_bin
 
-    def _backed_off_retry(self, samples: np.ndarray, seg: SegmentGoal) -> tuple[bool, bool]:
+    def _backed_off_retry(self, samples: np.ndarray, seg: SegmentGoal, yaw0: float) -> tuple[bool, bool]:
         """The base steps ``drive_back_off`` straight back (SQF-checked) and the drive's ``safe_explore``
         runs again; after a success the base steps the same distance forward along the heading it had
         when it stepped back (in the present base frame: a turn in the drive is accounted for), if that
         is predicted safe and the goal still holds there (else that step is undone). Returns (stepped
-        back, drive achieved); the caller unwinds the step back when the retry fails."""
+        back, drive achieved); the caller unwinds the step back when the retry fails. ``yaw0``: the
+        base's odometry yaw now (rad)."""
         d = self.config.drive_back_off
-        yaw0 = self._base_yaw()
         if not self._traced_step(Action.base(-d, 0.0, 0.0), "drive_base", step="back_off"):
             return False, False
         if not self._safe_explore(samples, 0, seg):
             return True, False
-        turn = yaw0 - self._base_yaw()
+        turn = yaw0 - self._base_yaw(self.robot.observe())
         forward = Action.base(d * np.cos(turn), d * np.sin(turn), 0.0)
+        event = len(self.trace.events)  # _traced_step adds its drive_base event first
         # "near the goal" may have held only where the base stood back: then the step is undone
         if self._traced_step(forward, "drive_base", step="return") and not self._succeeded(seg):
             self._undo_last(count=False)
-            self.trace.of_type("drive_base")[-1]["undone"] = True
+            self.trace.events[event]["undone"] = True
         return True, True
 
-    def _base_yaw(self) -> float:
-        """The base's odometry yaw (rad), 0 for a robot that reports none."""
-        pose = getattr(self.robot.observe(), "base_pose", None)
+    @staticmethod
+    def _base_yaw(obs: Any) -> float:
+        """The base's odometry yaw (rad) in ``obs``, 0 for a robot that reports none."""
+        pose = getattr(obs, "base_pose", None)
         return 0.0 if pose is None else float(np.asarray(pose, dtype=np.float64).reshape(-1)[2])
 
     def _note_grasp(self, seg: SegmentGoal) -> None:

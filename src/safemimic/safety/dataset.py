@@ -328,7 +328,7 @@ class SafetyDatasetWriter:
         self._file = _open(self.path, "a")
         try:
             if not exists or len(self._file.keys()) == 0 and "format_version" not in self._file.attrs:
-                self._create(num_points)
+                self._create(self._file, num_points)
             layout = _validate(self._file, self.path, allow_extra_rows=True)
             if layout.num_points != num_points:
                 raise SafetyDatasetError(
@@ -356,8 +356,9 @@ class SafetyDatasetWriter:
         for k, v in attrs.items():
             self._file.attrs[k] = v
 
-    def _create(self, num_points: int) -> None:
-        f = self._file
+    @staticmethod
+    def _create(f: h5py.File, num_points: int) -> None:
+        """The schema's empty datasets and root attributes in the open file ``f``."""
         for group, chunk_rows in ((_PAIR_FIELDS, ROW_CHUNK), (_EPISODE_FIELDS, ROW_CHUNK)):
             for name, (dtype, trailing) in group.items():
                 shape = _expected_shape(trailing, num_points)
@@ -415,12 +416,9 @@ class SafetyDatasetWriter:
         keep = int(np.searchsorted(ends, pairs, side="right"))  # episodes entirely before the damage
         keep_pairs = int(ends[keep - 1]) if keep else 0
         tmp = self.path.with_name(self.path.name + ".salvage")
+        src = self._file
         with h5py.File(tmp, "w") as dst:
-            src, self._file = self._file, dst
-            try:
-                self._create(layout.num_points)
-            finally:
-                self._file = src
+            self._create(dst, layout.num_points)
             for key, value in src.attrs.items():
                 if key not in ("num_pairs", "num_episodes"):
                     dst.attrs[key] = value
