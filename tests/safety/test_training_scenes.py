@@ -88,7 +88,7 @@ def test_carry_planner_puts_the_object_in_the_hand_and_drives() -> None:
         planner = make_planner(scene, sim, np.random.default_rng(seed), PlannerConfig(nav_reckless=0.0))
         step = planner.next_step()
         assert step is not None
-        if step.joints is not None:  # the carry posture
+        while step is not None and step.joints is not None:  # the carry posture (another if rejected)
             sim.move_joints(step.joints)
             step = planner.next_step()
         assert step is not None and step.action is not None and step.action.moves_base
@@ -102,6 +102,37 @@ def test_carry_planner_puts_the_object_in_the_hand_and_drives() -> None:
         assert scene.goal_reached(sim.model, sim.data, obj)
         assert not scene.goal_reached(sim.model, sim.data, -1)
     assert held >= 2, "the grip should take in most episodes"
+
+
+def test_carry_set_up_resting_in_a_failure_is_redone_or_the_episode_given_up() -> None:
+    """A drive starts only from a set-up that rests clear of every failure: a posture whose arm or
+    object rests in the furniture is replaced by another, and after ``setup_attempts`` the episode ends
+    before its first pair (seeds 5 and 7: the left arm or the right arm rests on a piece of furniture)."""
+    from safemimic.safety.planner import PlannerConfig, make_planner
+
+    given_up = 0
+    for seed in range(8):
+        scene = make_scene("carry")
+        sim = TrainingSim(scene, seed=seed)
+        sim.reset(seed)
+        planner = make_planner(scene, sim, np.random.default_rng(seed), PlannerConfig(nav_reckless=0.0))
+        step = planner.next_step()
+        moves = 0
+        while step is not None and step.joints is not None:
+            sim.move_joints(step.joints)
+            moves += 1
+            step = planner.next_step()
+        rejected = scene.params.get("setup_rejected", 0)
+        assert moves <= scene.carry_config.setup_attempts
+        if step is None:
+            given_up += 1
+            assert rejected == scene.carry_config.setup_attempts
+            assert planner.next_step() is None
+        else:
+            assert step.action is not None and step.action.moves_base
+            assert not sim.last_safety.unsafe, sim.last_safety.describe()
+            assert rejected < scene.carry_config.setup_attempts
+    assert given_up >= 1, "these seeds include set-ups that rest in the furniture"
 
 
 def test_careful_pulls_follow_the_joint_and_stay_under_the_ft_limit() -> None:

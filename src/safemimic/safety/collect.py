@@ -55,8 +55,10 @@ DEFAULT_PAIRS = 43_200  # paper, Fig. "Simulation training domains": 43200 state
 # Written to every file as ``collector_revision``; a resume across revisions is refused. 2: a restored
 # branch state keeps the wrist F/T reading, its filter and the solver warm start (2026-12-13; 1 had the
 # last sibling's F/T reading). 3: the articulated family holds its handles with the wrist admittance
-# (``MujocoRobot.set_compliance``), as the explorer does (2026-12-13).
-COLLECTOR_REVISION = 3
+# (``MujocoRobot.set_compliance``), as the explorer does (2026-12-13). 4: a carry set-up that rests in a
+# failure is redone with another posture, the episode given up after three (2026-12-13; before, a
+# quarter of the carry episodes began with the arm or the object in the furniture).
+COLLECTOR_REVISION = 4
 DEFAULT_FAMILIES: tuple[str, ...] = tuple(FAMILIES)
 
 

@@ -39,6 +39,7 @@ from safemimic.safety.training_scenes import (
     PickPlaceScene,
     TrainingScene,
 )
+from safemimic.safety.training_scenes.carry import PARKED
 from safemimic.safety.training_scenes.navigation import BASE_RADIUS
 from safemimic.world.action import (
     ACTION_DIM,
@@ -679,20 +680,36 @@ class CarryPlanner(NavigationPlanner):
         self._obj = sim.model.body(scene.held.body).id
         self._scene = scene
         self._stage = 0  # 0: posture to plan, 1: object to grip, 2: driving
+        self._setups = 0  # set-ups rejected for resting in a failure
         self.gripped = False
 
     def next_step(self) -> PlanStep | None:
         if self.gripped and self.sim.holding != self._obj:
             return None  # dropped: the carry is over (driving on would push the object around)
-        if self._stage == 0:
-            self._stage = 1
-            q = self._carry_posture()
-            if q is not None:
-                return PlanStep(joints=q, phase="carry_posture")
-        if self._stage == 1:
+        if self._setups >= self.carry.setup_attempts:
+            return None  # given up: no set-up rested clear
+        while self._stage < 2:
+            if self._stage == 0:
+                self._stage = 1
+                q = self._carry_posture()
+                if q is not None:
+                    return PlanStep(joints=q, phase="carry_posture")
             self._stage = 2
             self.gripped = self._grip()
             self._scene.params["gripped"] = self.gripped
+            if self.sim.last_safety.unsafe:
+                # The set-up rests in a failure (an arm or the object in the furniture, the object
+                # pressed on the base): no drive starts like that, and every pair of it would be
+                # labelled by the set-up, not the drive (a quarter of the set-ups, two thirds of the
+                # arm-collision labels before). Park the object, try another posture; give up the
+                # episode (no pairs) after ``setup_attempts``.
+                self._setups += 1
+                self._scene.params["setup_rejected"] = self._setups
+                if self._setups >= self.carry.setup_attempts:
+                    return None
+                self._park()
+                self.gripped = False
+                self._stage = 0
         return super().next_step()
 
     def _carry_posture(self) -> np.ndarray | None:
@@ -709,6 +726,18 @@ class CarryPlanner(NavigationPlanner):
             if q is not None:
                 return q
         return None
+
+    def _park(self) -> None:
+        """Open the fingers and put the object back where it waits (``PARKED``), at rest."""
+        sim, m, d = self.sim, self.sim.model, self.sim.data
+        sim.act(Action.open_gripper())
+        jnt = m.body(self._obj).jntadr[0]
+        qa, va = int(m.jnt_qposadr[jnt]), int(m.jnt_dofadr[jnt])
+        d.qpos[qa : qa + 3] = PARKED
+        d.qpos[qa + 3 : qa + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qvel[va : va + 6] = 0.0
+        mujoco.mj_forward(m, d)
+        sim.hold(0.1)
 
     def _grip(self) -> bool:
         """Put the object between the open fingers, close them; whether the grasp tracker holds it."""

@@ -44,6 +44,13 @@ class CarryConfig:
     hand_z: Range = (0.55, 1.15)  # m above the floor
     hand_yaw: Range = (-0.7, 0.5)  # rad, heading of the approach
     hand_tilt: Range = (-0.2, 1.3)  # rad below horizontal
+    # Set-ups (posture + grip) tried until the robot rests clear of every failure; the episode is given
+    # up (no pairs) if none does. Ours: a quarter of the set-ups rested in the furniture.
+    setup_attempts: int = 3
+
+    def __post_init__(self) -> None:
+        if self.setup_attempts < 1:
+            raise ValueError(f"setup_attempts must be >= 1 (set-ups tried), got {self.setup_attempts}")
 
 
 @dataclass(frozen=True)
