@@ -135,6 +135,26 @@ def test_carry_set_up_resting_in_a_failure_is_redone_or_the_episode_given_up() -
     assert given_up >= 1, "these seeds include set-ups that rest in the furniture"
 
 
+def test_navigation_start_resting_in_a_failure_gives_the_episode_up() -> None:
+    """A navigation layout whose piece of furniture beside the base meets a gripper of the home posture
+    (seeds 5 and 7) gives no pairs; one that starts clear (seed 8) drives."""
+    from safemimic.safety import collect as C
+    from safemimic.safety.planner import PlannerConfig, make_planner
+
+    for seed, clear in ((5, False), (7, False), (8, True)):
+        scene = make_scene("navigation")
+        sim = TrainingSim(scene, C.robot_config(0.0, 0.25), seed=seed)
+        sim.config = C.robot_config(0.0, scene.home_torso)
+        sim.reset(seed)
+        planner = make_planner(scene, sim, np.random.default_rng(seed), PlannerConfig())
+        step = planner.next_step()
+        assert (step is not None) == clear, sim.last_safety.describe()
+        if clear:
+            assert step is not None and step.action is not None and step.action.moves_base
+        else:
+            assert sim.last_safety.unsafe and planner.next_step() is None
+
+
 def test_careful_pulls_follow_the_joint_and_stay_under_the_ft_limit() -> None:
     """With ``careful_pulls`` every held-handle state adds short steps along the drawer's joint; one
     executed from the state stays under the F/T limit at every substep (no label) and ends under 0.7 of

@@ -56,8 +56,9 @@ DEFAULT_PAIRS = 43_200  # paper, Fig. "Simulation training domains": 43200 state
 # branch state keeps the wrist F/T reading, its filter and the solver warm start (2026-12-13; 1 had the
 # last sibling's F/T reading). 3: the articulated family holds its handles with the wrist admittance
 # (``MujocoRobot.set_compliance``), as the explorer does (2026-12-13). 4: a carry set-up that rests in a
-# failure is redone with another posture, the episode given up after three (2026-12-13; before, a
-# quarter of the carry episodes began with the arm or the object in the furniture).
+# failure is redone with another posture, the episode given up after three, and a navigation episode
+# whose start rests in a failure is given up (2026-12-13; before, a quarter of the carry set-ups and
+# 5 of 40 navigation starts had a gripper or the object in the furniture).
 COLLECTOR_REVISION = 4
 DEFAULT_FAMILIES: tuple[str, ...] = tuple(FAMILIES)
 

@@ -591,8 +591,20 @@ class NavigationPlanner(ScriptedPlanner):
             raise ValueError("the navigation scene has no layout: build the world before planning")
         self.layout = scene.layout
         self._arrived = 0
+        self._rest_checked = False  # whether the start was checked to rest clear of every failure
+        self.given_up = False
 
     def next_step(self) -> PlanStep | None:
+        if not self._rest_checked:
+            # A layout whose piece of furniture next to the base (0.32-0.45 m from its centre) meets a
+            # gripper of the home posture starts in a failure (5 of 40 seeds; a palm pressed in at 450 N):
+            # every pair would be labelled by the start, not by the drive. Such an episode is given up
+            # before its first pair (collector revision 4).
+            self._rest_checked = True
+            self.sim.hold(0.1)
+            self.given_up = self.sim.last_safety.unsafe
+        if self.given_up:
+            return None
         c, lay = self.config, self.layout
         x, y, yaw = self.base_pose()
         goal = np.array(lay.goal) - np.array([x, y])
@@ -710,6 +722,7 @@ class CarryPlanner(NavigationPlanner):
                 self._park()
                 self.gripped = False
                 self._stage = 0
+        self._rest_checked = True  # the set-up's hold checked it
         return super().next_step()
 
     def _carry_posture(self) -> np.ndarray | None:
