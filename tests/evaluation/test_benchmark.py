@@ -30,3 +30,34 @@ def test_one_trial_benchmark(tmp_path: Path) -> None:
     assert cell["executed_actions"] > 0
     assert (tmp_path / "out" / "success.png").stat().st_size > 1000
     assert "Final success" in (tmp_path / "out" / "results.md").read_text()
+
+
+def _no_risk() -> None:
+    """The safety model of a worker that runs only baselines without one."""
+    return None
+
+
+def test_parallel_benchmark_gives_the_sequential_results(tmp_path: Path) -> None:
+    """Two worker processes give every trial's figures the sequential run gives, in the same order."""
+    import dataclasses
+
+    cfg = BenchmarkConfig(
+        tasks=("boxing",), methods=("direct_no_sqf",), trials=2, seed=7, cache=tmp_path / "demos"
+    )
+    seq = run_benchmark(cfg, risk=None)
+    par = run_benchmark(dataclasses.replace(cfg, workers=2), risk=None, make_risk=_no_risk)
+    drop = ("wall_time_s",)
+    strip = [[{k: v for k, v in t.items() if k not in drop} for t in r["trials"]] for r in (seq, par)]
+    assert strip[0] == strip[1]
+    assert [t["seed"] for t in par["trials"]] == [7, 8]
+    assert par["config"]["workers"] == 2
+
+
+def test_benchmark_config_errors() -> None:
+    import pytest
+
+    with pytest.raises(ValueError, match="workers"):
+        BenchmarkConfig(tasks=("boxing",), workers=0)
+    cfg = BenchmarkConfig(tasks=("boxing",), methods=("direct_no_sqf",), trials=1, workers=2)
+    with pytest.raises(ValueError, match="make_risk"):
+        run_benchmark(cfg, risk=None)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
 from pathlib import Path
@@ -24,6 +25,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--trials", type=int, default=5, help="trials per task and method (paper: 5)")
     parser.add_argument("--seed", type=int, default=0, help="first seed; trial k uses seed + k")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark"))
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=1,
+        help="trials run in this many processes, each with 1 torch thread (same results; 2 on 2 cores)",
+    )
     add_safety_arguments(parser)
     parser.add_argument(
         "--experiment",
@@ -51,8 +58,8 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    if args.trials < 1:
-        print("safemimic benchmark: --trials must be at least 1", file=sys.stderr)
+    if args.trials < 1 or args.workers < 1:
+        print("safemimic benchmark: --trials and --workers must be at least 1", file=sys.stderr)
         return 2
     try:
         risk = load_risk(
@@ -77,11 +84,17 @@ def run(args: argparse.Namespace) -> int:
         seed=args.seed,
         out=args.out,
         variants=variants,
+        workers=args.workers,
+    )
+    make_risk = functools.partial(
+        load_risk, args.ckpt, threads=1, calibration=args.sqf_calibration, cap=args.sqf_odds_cap
     )
     total = len(tasks) * len(methods) * args.trials * len(variants)
     bar = tqdm(total=total, unit="trial", dynamic_ncols=True)
     t0 = time.perf_counter()
-    results = run_benchmark(cfg, risk, progress=bar.set_description, on_trial=lambda r: bar.update(1))
+    results = run_benchmark(
+        cfg, risk, progress=bar.set_description, on_trial=lambda r: bar.update(1), make_risk=make_risk
+    )
     bar.close()
     write_outputs(results, args.out)
     print(

@@ -9,8 +9,10 @@ time, wall time; and every trial), ``DIR/results.md`` (tables like the paper's) 
 from __future__ import annotations
 
 import json
+import multiprocessing
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +35,11 @@ class BenchmarkConfig:
     cache: Path = DEFAULT_CACHE
     exploration: ExplorationConfig = field(default_factory=ExplorationConfig)
     variants: tuple[tuple[str, str | None], ...] = (("default", None),)  # (demonstrator style, layout)
+    workers: int = 1  # trials run in this many processes (each loads its own safety model, 1 thread)
+
+    def __post_init__(self) -> None:
+        if self.trials < 1 or self.workers < 1:
+            raise ValueError(f"trials and workers must be >= 1, got {self.trials} and {self.workers}")
 
 
 def aggregate(results: Sequence[TrialResult]) -> dict[str, Any]:
@@ -56,30 +63,96 @@ def aggregate(results: Sequence[TrialResult]) -> dict[str, Any]:
     }
 
 
-def run_benchmark(
-    config: BenchmarkConfig,
-    risk: RiskModel | None,
-    progress: Callable[[str], None] | None = None,
-    on_trial: Callable[[TrialResult], None] | None = None,
-) -> dict[str, Any]:
-    """Run every (task, method, trial); returns the results dict written to ``results.json``."""
-    t0 = time.perf_counter()
-    cells: dict[str, dict[str, list[TrialResult]]] = {}
+@dataclass(frozen=True)
+class _Job:
+    """One trial of the grid: ``key`` names its cell's task (with the variant), ``k`` its index."""
+
+    key: str
+    task: str
+    style: str
+    layout: str | None
+    method: str
+    k: int
+    seed: int
+
+
+def _jobs(config: BenchmarkConfig) -> list[_Job]:
+    """Every trial of the grid, in the order the sequential benchmark runs them."""
+    jobs = []
     for task in config.tasks:
         for style, layout in config.variants:
             key = task if (style, layout) == ("default", None) else f"{task}[{style},{layout or 'default'}]"
             for method in config.methods:
                 for k in range(config.trials):
-                    seed = config.seed + k
-                    if progress is not None:
-                        progress(f"{key} {method} trial {k + 1}/{config.trials}")
-                    trial = prepare_trial(task, seed, style=style, layout=layout, cache=config.cache)
-                    result, trace = run_method(method, trial, risk, seed=seed, config=config.exploration)
-                    if on_trial is not None:
-                        on_trial(result)
-                    if method.startswith("il_") and not trace.meta.get("il_segments"):
-                        break  # no Place/Open/Close segment in this task: the IL baselines do not apply
-                    cells.setdefault(key, {}).setdefault(method, []).append(result)
+                    jobs.append(_Job(key, task, style, layout, method, k, config.seed + k))
+    return jobs
+
+
+def _run_job(job: _Job, config: BenchmarkConfig, risk: RiskModel | None) -> tuple[TrialResult, bool]:
+    """The trial's result and whether it counts (an IL baseline on a task without a Place / Open /
+    Close segment does not apply)."""
+    trial = prepare_trial(job.task, job.seed, style=job.style, layout=job.layout, cache=config.cache)
+    result, trace = run_method(job.method, trial, risk, seed=job.seed, config=config.exploration)
+    return result, not (job.method.startswith("il_") and not trace.meta.get("il_segments"))
+
+
+_WORKER_RISK: list[RiskModel | None] = []  # the safety model of a worker process (set by _init_worker)
+
+
+def _init_worker(make_risk: Callable[[], RiskModel | None] | None) -> None:
+    _WORKER_RISK[:] = [make_risk() if make_risk is not None else None]
+
+
+def _run_job_in_worker(job: _Job, config: BenchmarkConfig) -> tuple[TrialResult, bool]:
+    return _run_job(job, config, _WORKER_RISK[0])
+
+
+def run_benchmark(
+    config: BenchmarkConfig,
+    risk: RiskModel | None,
+    progress: Callable[[str], None] | None = None,
+    on_trial: Callable[[TrialResult], None] | None = None,
+    make_risk: Callable[[], RiskModel | None] | None = None,
+) -> dict[str, Any]:
+    """Run every (task, method, trial); returns the results dict written to ``results.json``.
+
+    With ``config.workers > 1`` the trials run in that many spawned processes, each building its safety
+    model with ``make_risk`` (a picklable callable, e.g. a ``functools.partial`` of ``load_risk``; the
+    ``risk`` given is not used then). Every trial is seeded on its own, so the results are the same as
+    the sequential run's, in the same order."""
+    t0 = time.perf_counter()
+    jobs = _jobs(config)
+    done: list[tuple[TrialResult, bool]] = []
+    if config.workers == 1:
+        skip: set[tuple[str, str]] = set()  # cells an IL baseline does not apply to: one trial tells
+        for job in jobs:
+            if (job.key, job.method) in skip:
+                done.append((done[-1][0], False))
+                continue
+            if progress is not None:
+                progress(f"{job.key} {job.method} trial {job.k + 1}/{config.trials}")
+            done.append(_run_job(job, config, risk))
+            if on_trial is not None:
+                on_trial(done[-1][0])
+            if not done[-1][1]:
+                skip.add((job.key, job.method))
+    else:
+        if make_risk is None:
+            raise ValueError("run_benchmark with workers > 1 needs make_risk (each process loads its model)")
+        # spawn, not fork: the parent may hold torch's and MuJoCo's threads (ours: a forked worker could
+        # inherit a held OpenMP lock)
+        ctx = multiprocessing.get_context("spawn")
+        pool = ProcessPoolExecutor(config.workers, ctx, initializer=_init_worker, initargs=(make_risk,))
+        with pool:
+            futures = [pool.submit(_run_job_in_worker, job, config) for job in jobs]
+            for fut in as_completed(futures):
+                if on_trial is not None:
+                    on_trial(fut.result()[0])
+            done = [f.result() for f in futures]
+    cells: dict[str, dict[str, list[TrialResult]]] = {}
+    for job, (result, counts) in zip(jobs, done, strict=True):
+        if counts:
+            cells.setdefault(job.key, {}).setdefault(job.method, []).append(result)
     out: dict[str, Any] = {
         "config": {
             "tasks": list(config.tasks),
@@ -87,6 +160,7 @@ def run_benchmark(
             "trials": config.trials,
             "seed": config.seed,
             "variants": [[st, lay or "default"] for st, lay in config.variants],
+            "workers": config.workers,
         },
         "wall_time_s": time.perf_counter() - t0,
         "cells": {t: {m: aggregate(rs) for m, rs in ms.items()} for t, ms in cells.items()},

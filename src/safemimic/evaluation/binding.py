@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -75,7 +76,11 @@ def load_or_record_demo(
             path.unlink()
     track = record_demo(task, seed=seed, config=DemoConfig(style=style))
     path.parent.mkdir(parents=True, exist_ok=True)
-    track.save(path)
+    # Written beside, then renamed: parallel benchmark workers may record the same demonstration, and a
+    # reader must never open a half-written file.
+    tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
+    track.save(tmp)
+    os.replace(tmp, path)
     return track
 
 
