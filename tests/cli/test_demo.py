@@ -56,3 +56,8 @@ def test_load_risk_reads_the_shipped_checkpoint_capped() -> None:
     assert isinstance(risk, PriorCorrected)
     assert np.all(risk.ratio >= 1.0) and risk.ratio.max() > 1.0  # the rare modes are read at the cap
     np.testing.assert_allclose(load_risk(calibration="capped", cap=np.inf).ratio, 1.0)
+
+
+def test_benchmark_refuses_zero_workers(capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(["benchmark", "--tasks", "boxing", "--methods", "direct_no_sqf", "--workers", "0"]) == 2
+    assert "--workers must be at least 1" in capsys.readouterr().err
