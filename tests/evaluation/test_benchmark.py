@@ -61,3 +61,21 @@ def test_benchmark_config_errors() -> None:
     cfg = BenchmarkConfig(tasks=("boxing",), methods=("direct_no_sqf",), trials=1, workers=2)
     with pytest.raises(ValueError, match="make_risk"):
         run_benchmark(cfg, risk=None)
+
+
+def test_an_il_baseline_that_does_not_apply_ends_its_cell() -> None:
+    """Once a trial of a cell does not count (an IL baseline on a task without Place / Open / Close),
+    neither do the cell's later trials, whichever path ran them (here trial 2 of 3 does not apply)."""
+    from safemimic.evaluation.benchmark import _cells, _jobs
+    from safemimic.evaluation.methods import TrialResult
+
+    cfg = BenchmarkConfig(tasks=("boxing",), methods=("il_all_safe", "direct_no_sqf"), trials=3, seed=0)
+    jobs = _jobs(cfg)
+
+    def result(seed: int) -> TrialResult:
+        return TrialResult("boxing", "x", seed, ["a"], [True], True, 1, 0, 0, 0, 0.0, 0.0)
+
+    done = [(result(j.seed), not (j.method == "il_all_safe" and j.k == 1)) for j in jobs]
+    cells = _cells(jobs, done)
+    assert [r.seed for r in cells["boxing"]["il_all_safe"]] == [0]
+    assert [r.seed for r in cells["boxing"]["direct_no_sqf"]] == [0, 1, 2]

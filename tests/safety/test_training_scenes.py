@@ -106,12 +106,13 @@ def test_carry_planner_puts_the_object_in_the_hand_and_drives() -> None:
 
 def test_carry_set_up_resting_in_a_failure_is_redone_or_the_episode_given_up() -> None:
     """A drive starts only from a set-up that rests clear of every failure: a posture whose arm or
-    object rests in the furniture is replaced by another, and after ``setup_attempts`` the episode ends
-    before its first pair (seeds 5 and 7: the left arm or the right arm rests on a piece of furniture)."""
+    object rests in the furniture is replaced by another (seed 28: the second posture holds the object
+    clear), and after ``setup_attempts`` the episode ends before its first pair (seeds 5 and 7: the left
+    arm or the right arm rests on a piece of furniture whatever the posture)."""
     from safemimic.safety.planner import PlannerConfig, make_planner
 
-    given_up = 0
-    for seed in range(8):
+    given_up = redone = 0
+    for seed in (*range(8), 28):
         scene = make_scene("carry")
         sim = TrainingSim(scene, seed=seed)
         sim.reset(seed)
@@ -128,11 +129,15 @@ def test_carry_set_up_resting_in_a_failure_is_redone_or_the_episode_given_up() -
             given_up += 1
             assert rejected == scene.carry_config.setup_attempts
             assert planner.next_step() is None
+            assert scene.params["gripped"] is False  # a given-up episode claims no grip
         else:
             assert step.action is not None and step.action.moves_base
             assert not sim.last_safety.unsafe, sim.last_safety.describe()
             assert rejected < scene.carry_config.setup_attempts
-    assert given_up >= 1, "these seeds include set-ups that rest in the furniture"
+            if rejected:
+                redone += 1
+                assert scene.params["gripped"] and sim.holding == sim.model.body(scene.held.body).id
+    assert given_up >= 1 and redone >= 1, "these seeds include set-ups given up and set-ups redone"
 
 
 def test_navigation_start_resting_in_a_failure_gives_the_episode_up() -> None:

@@ -96,6 +96,21 @@ def _run_job(job: _Job, config: BenchmarkConfig, risk: RiskModel | None) -> tupl
     return result, not (job.method.startswith("il_") and not trace.meta.get("il_segments"))
 
 
+def _cells(
+    jobs: Sequence[_Job], done: Sequence[tuple[TrialResult, bool]]
+) -> dict[str, dict[str, list[TrialResult]]]:
+    """The results by cell and method, in job order; a cell ends at its first trial that does not count
+    (an IL baseline that does not apply), whichever path ran the trials."""
+    cells: dict[str, dict[str, list[TrialResult]]] = {}
+    ended: set[tuple[str, str]] = set()
+    for job, (result, counts) in zip(jobs, done, strict=True):
+        if not counts:
+            ended.add((job.key, job.method))
+        if (job.key, job.method) not in ended:
+            cells.setdefault(job.key, {}).setdefault(job.method, []).append(result)
+    return cells
+
+
 _WORKER_RISK: list[RiskModel | None] = []  # the safety model of a worker process (set by _init_worker)
 
 
@@ -143,16 +158,17 @@ def run_benchmark(
         # inherit a held OpenMP lock)
         ctx = multiprocessing.get_context("spawn")
         pool = ProcessPoolExecutor(config.workers, ctx, initializer=_init_worker, initargs=(make_risk,))
-        with pool:
+        try:
             futures = [pool.submit(_run_job_in_worker, job, config) for job in jobs]
             for fut in as_completed(futures):
                 if on_trial is not None:
                     on_trial(fut.result()[0])
             done = [f.result() for f in futures]
-    cells: dict[str, dict[str, list[TrialResult]]] = {}
-    for job, (result, counts) in zip(jobs, done, strict=True):
-        if counts:
-            cells.setdefault(job.key, {}).setdefault(job.method, []).append(result)
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)  # a failed trial or Ctrl-C stops the grid now
+            raise
+        pool.shutdown()
+    cells = _cells(jobs, done)
     out: dict[str, Any] = {
         "config": {
             "tasks": list(config.tasks),

@@ -73,14 +73,17 @@ def load_or_record_demo(
         try:
             return HumanTrack.load(path)
         except Exception:  # a stale or broken cache entry is re-recorded, not trusted
-            path.unlink()
+            path.unlink(missing_ok=True)  # (a parallel worker may have removed it first)
     track = record_demo(task, seed=seed, config=DemoConfig(style=style))
     path.parent.mkdir(parents=True, exist_ok=True)
     # Written beside, then renamed: parallel benchmark workers may record the same demonstration, and a
     # reader must never open a half-written file.
     tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
-    track.save(tmp)
-    os.replace(tmp, path)
+    try:
+        track.save(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
     return track
 
 

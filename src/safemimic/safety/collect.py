@@ -192,6 +192,12 @@ def episode_arrays(family: str, seed: int, config: CollectConfig | None = None) 
     scene_seed, sensor_seed, plan_seed, obs_seed = _spawn(seed, 4)
     sensor = config.sensor.sample(np.random.default_rng(sensor_seed))
     scene = make_scene(family)
+    attempts = getattr(getattr(scene, "carry_config", None), "setup_attempts", 0)
+    if attempts > config.max_setup_moves:
+        raise ValueError(
+            f"CarryConfig.setup_attempts ({attempts}) exceeds CollectConfig.max_setup_moves "
+            f"({config.max_setup_moves}): a set-up posture would become a recorded random action"
+        )
     sim = TrainingSim(scene, robot_config(sensor["depth_noise_std"], 0.25), seed=scene_seed)
     # The start torso height is drawn by the scene's build; the home posture is read at reset.
     sim.config = robot_config(sensor["depth_noise_std"], scene.home_torso)

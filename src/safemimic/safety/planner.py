@@ -717,10 +717,11 @@ class CarryPlanner(NavigationPlanner):
                 # episode (no pairs) after ``setup_attempts``.
                 self._setups += 1
                 self._scene.params["setup_rejected"] = self._setups
+                self.gripped = False
+                self._scene.params["gripped"] = False
                 if self._setups >= self.carry.setup_attempts:
                     return None
                 self._park()
-                self.gripped = False
                 self._stage = 0
         self._rest_checked = True  # the set-up's hold checked it
         return super().next_step()
@@ -746,7 +747,7 @@ class CarryPlanner(NavigationPlanner):
         sim.act(Action.open_gripper())
         jnt = m.body(self._obj).jntadr[0]
         qa, va = int(m.jnt_qposadr[jnt]), int(m.jnt_dofadr[jnt])
-        d.qpos[qa : qa + 3] = PARKED
+        d.qpos[qa : qa + 3] = (PARKED[0], PARKED[1], PARKED[2] + self.held.height / 2 + 1e-3)  # on the floor
         d.qpos[qa + 3 : qa + 7] = (1.0, 0.0, 0.0, 0.0)
         d.qvel[va : va + 6] = 0.0
         mujoco.mj_forward(m, d)
