@@ -97,17 +97,18 @@ def _run_job(job: _Job, config: BenchmarkConfig, risk: RiskModel | None) -> tupl
 
 
 def _cells(
-    jobs: Sequence[_Job], done: Sequence[tuple[TrialResult, bool]]
+    jobs: Sequence[_Job], done: Sequence[tuple[TrialResult, bool] | None]
 ) -> dict[str, dict[str, list[TrialResult]]]:
     """The results by cell and method, in job order; a cell ends at its first trial that does not count
-    (an IL baseline that does not apply), whichever path ran the trials."""
+    (an IL baseline that does not apply), whichever path ran the trials (None: a trial not run)."""
     cells: dict[str, dict[str, list[TrialResult]]] = {}
     ended: set[tuple[str, str]] = set()
-    for job, (result, counts) in zip(jobs, done, strict=True):
-        if not counts:
-            ended.add((job.key, job.method))
-        if (job.key, job.method) not in ended:
-            cells.setdefault(job.key, {}).setdefault(job.method, []).append(result)
+    for job, outcome in zip(jobs, done, strict=True):
+        cell = (job.key, job.method)
+        if outcome is None or not outcome[1]:
+            ended.add(cell)
+        elif cell not in ended:
+            cells.setdefault(job.key, {}).setdefault(job.method, []).append(outcome[0])
     return cells
 
 
@@ -137,19 +138,20 @@ def run_benchmark(
     the sequential run's, in the same order."""
     t0 = time.perf_counter()
     jobs = _jobs(config)
-    done: list[tuple[TrialResult, bool]] = []
+    done: list[tuple[TrialResult, bool] | None] = []  # None: not run (its cell had ended)
     if config.workers == 1:
         skip: set[tuple[str, str]] = set()  # cells an IL baseline does not apply to: one trial tells
         for job in jobs:
             if (job.key, job.method) in skip:
-                done.append((done[-1][0], False))
+                done.append(None)
                 continue
             if progress is not None:
                 progress(f"{job.key} {job.method} trial {job.k + 1}/{config.trials}")
-            done.append(_run_job(job, config, risk))
+            result, counts = _run_job(job, config, risk)
+            done.append((result, counts))
             if on_trial is not None:
-                on_trial(done[-1][0])
-            if not done[-1][1]:
+                on_trial(result)
+            if not counts:
                 skip.add((job.key, job.method))
     else:
         if make_risk is None:
@@ -163,7 +165,7 @@ def run_benchmark(
             for fut in as_completed(futures):
                 if on_trial is not None:
                     on_trial(fut.result()[0])
-            done = [f.result() for f in futures]
+            done.extend(f.result() for f in futures)
         except BaseException:
             pool.shutdown(wait=False, cancel_futures=True)  # a failed trial or Ctrl-C stops the grid now
             raise

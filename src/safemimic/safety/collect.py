@@ -40,7 +40,7 @@ from safemimic.safety.planner import (
     random_action,
     sample_branches,
 )
-from safemimic.safety.training_scenes import FAMILIES, SensorRandomization, make_scene
+from safemimic.safety.training_scenes import FAMILIES, CarryScene, SensorRandomization, make_scene
 from safemimic.world.action import Action
 from safemimic.world.failure_mode import NUM_FAILURE_MODES, FailureMode
 from safemimic.world.robot.mujoco_robot import HOME_RIGHT, MujocoRobot, RobotConfig
@@ -192,10 +192,10 @@ def episode_arrays(family: str, seed: int, config: CollectConfig | None = None) 
     scene_seed, sensor_seed, plan_seed, obs_seed = _spawn(seed, 4)
     sensor = config.sensor.sample(np.random.default_rng(sensor_seed))
     scene = make_scene(family)
-    attempts = getattr(getattr(scene, "carry_config", None), "setup_attempts", 0)
-    if attempts > config.max_setup_moves:
+    if isinstance(scene, CarryScene) and scene.carry_config.setup_attempts > config.max_setup_moves:
         raise ValueError(
-            f"CarryConfig.setup_attempts ({attempts}) exceeds CollectConfig.max_setup_moves "
+            f"CarryConfig.setup_attempts ({scene.carry_config.setup_attempts}) exceeds "
+            f"CollectConfig.max_setup_moves "
             f"({config.max_setup_moves}): a set-up posture would become a recorded random action"
         )
     sim = TrainingSim(scene, robot_config(sensor["depth_noise_std"], 0.25), seed=scene_seed)

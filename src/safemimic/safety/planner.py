@@ -698,8 +698,8 @@ class CarryPlanner(NavigationPlanner):
     def next_step(self) -> PlanStep | None:
         if self.gripped and self.sim.holding != self._obj:
             return None  # dropped: the carry is over (driving on would push the object around)
-        if self._setups >= self.carry.setup_attempts:
-            return None  # given up: no set-up rested clear
+        if self.given_up:
+            return None  # no set-up rested clear
         while self._stage < 2:
             if self._stage == 0:
                 self._stage = 1
@@ -720,6 +720,7 @@ class CarryPlanner(NavigationPlanner):
                 self.gripped = False
                 self._scene.params["gripped"] = False
                 if self._setups >= self.carry.setup_attempts:
+                    self.given_up = True
                     return None
                 self._park()
                 self._stage = 0
@@ -743,15 +744,20 @@ class CarryPlanner(NavigationPlanner):
 
     def _park(self) -> None:
         """Open the fingers and put the object back where it waits (``PARKED``), at rest."""
-        sim, m, d = self.sim, self.sim.model, self.sim.data
-        sim.act(Action.open_gripper())
+        self.sim.act(Action.open_gripper())
+        on_floor = (PARKED[0], PARKED[1], PARKED[2] + self.held.height / 2 + 1e-3)
+        self._put_object(np.array(on_floor), np.array([1.0, 0.0, 0.0, 0.0]))
+        self.sim.hold(0.1)
+
+    def _put_object(self, centre: np.ndarray, quat: np.ndarray) -> None:
+        """Place the object's free joint at ``centre`` (3,) world m, ``quat`` (4,) wxyz, at rest."""
+        m, d = self.sim.model, self.sim.data
         jnt = m.body(self._obj).jntadr[0]
         qa, va = int(m.jnt_qposadr[jnt]), int(m.jnt_dofadr[jnt])
-        d.qpos[qa : qa + 3] = (PARKED[0], PARKED[1], PARKED[2] + self.held.height / 2 + 1e-3)  # on the floor
-        d.qpos[qa + 3 : qa + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qpos[qa : qa + 3] = centre
+        d.qpos[qa + 3 : qa + 7] = quat
         d.qvel[va : va + 6] = 0.0
         mujoco.mj_forward(m, d)
-        sim.hold(0.1)
 
     def _grip(self) -> bool:
         """Put the object between the open fingers, close them; whether the grasp tracker holds it."""
@@ -771,15 +777,10 @@ class CarryPlanner(NavigationPlanner):
         x = np.cross(y, z)
         along = h.height if abs(up_z) > abs(up_x) else h.length  # extent along the approach (tool z)
         centre = tool_p + tool_r[:, 2] * max(along / 2 - 0.03, 0.0)
-        jnt = m.body(self._obj).jntadr[0]
-        qa, va = int(m.jnt_qposadr[jnt]), int(m.jnt_dofadr[jnt])
-        d.qpos[qa : qa + 3] = centre
         quat = np.zeros(4)
         mujoco.mju_mat2Quat(quat, np.stack([x, y, z], axis=1).reshape(-1))
-        d.qpos[qa + 3 : qa + 7] = quat
-        d.qvel[va : va + 6] = 0.0
         m.body_gravcomp[self._obj] = 1.0
-        mujoco.mj_forward(m, d)
+        self._put_object(centre, quat)
         sim.act(Action.close_gripper())
         m.body_gravcomp[self._obj] = 0.0
         sim.hold(0.2)
