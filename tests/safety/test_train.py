@@ -223,3 +223,21 @@ def test_a_file_can_lend_only_some_scene_families(tmp_path: Path) -> None:
     write_synthetic(mixed, range(301, 306), pairs=4, family="navigation")  # appended to the same file
     one = train_from_file(f"{mixed}@carry", tmp_path / "o.pt", cfg, tiny_config(), progress=False)
     assert one.train_pairs == 4 and one.heldout_pairs == 0
+
+
+def test_training_refuses_task_scene_transitions(tmp_path: Path) -> None:
+    """The safety models never train on the evaluation task scenes: a file with task-scene episodes is
+    refused (whole, or named after @), its training families may still be taken."""
+    from safemimic.safety.dataset import SafetyDatasetError
+    from safemimic.safety.train import train_from_file
+
+    path = write_synthetic(tmp_path / "t.h5", range(0, 4), pairs=4, family="carry")
+    write_synthetic(path, range(10, 12), pairs=4, family="task:boxing")
+    cfg = TrainConfig(epochs=1, batch_size=8, heldout_fraction=0.3)
+    with pytest.raises(SafetyDatasetError, match="task:boxing are task-scene transitions"):
+        train_from_file(path, tmp_path / "a.pt", cfg, tiny_config(), progress=False)
+    with pytest.raises(SafetyDatasetError, match="evaluation only"):
+        train_from_file(f"{path}@carry,task:boxing", tmp_path / "b.pt", cfg, tiny_config(), progress=False)
+    assert not (tmp_path / "a.pt").exists() and not (tmp_path / "b.pt").exists()
+    done = train_from_file(f"{path}@carry", tmp_path / "c.pt", cfg, tiny_config(), progress=False)
+    assert done.train_pairs + done.heldout_pairs == 16

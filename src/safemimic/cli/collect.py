@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from safemimic.safety.collect import CollectConfig
+    from safemimic.safety.collect import CollectConfig, CollectSummary
 
 HELP = (
     "Collect labelled (point cloud, proprioception, action, failure labels) pairs for the safety "
@@ -43,6 +43,28 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--pairs-per-task", type=int, default=200, help="with --task-scenes (default 200)")
     parser.add_argument(
+        "--task-source",
+        choices=("random", "exploration"),
+        default="random",
+        help="with --task-scenes: short random rollouts from each task's start (default), or every "
+        "candidate the explorer executes while adapting the task's demonstration",
+    )
+    parser.add_argument(
+        "--trials", type=int, default=5, help="with --task-source exploration: trials per task (default 5)"
+    )
+    parser.add_argument(
+        "--tasks",
+        nargs="+",
+        default=None,
+        help="with --task-source exploration: task names (default: all seven)",
+    )
+    parser.add_argument(
+        "--method",
+        default="explore_no_sqf",
+        help="with --task-source exploration: explore_no_sqf (default: no safety model steers, so the "
+        "file evaluates any checkpoint) or safemimic (the shipped checkpoint's own decisions)",
+    )
+    parser.add_argument(
         "--planner",
         default=None,
         metavar="JSON",
@@ -70,6 +92,39 @@ def _task_factories() -> dict:
     return dict(factories())
 
 
+def _explore_transitions(args: argparse.Namespace) -> CollectSummary:
+    """``--task-scenes --task-source exploration``: trials ``seed .. seed + trials - 1`` of each task."""
+    from safemimic.evaluation.transitions import METHODS, record_explore_transitions
+    from safemimic.tasks import TASKS
+
+    if args.trials < 1:
+        raise ValueError(f"--trials must be >= 1, got {args.trials}")
+    if args.method not in METHODS:
+        raise ValueError(f"--method {args.method!r}: choose from {', '.join(METHODS)}")
+    tasks = list(TASKS) if args.tasks is None else list(args.tasks)
+    unknown = [t for t in tasks if t not in TASKS]
+    if unknown:
+        raise ValueError(f"unknown tasks {unknown}; choose from {', '.join(TASKS)}")
+
+    def make_risk() -> object:
+        from safemimic.evaluation.risk_loader import load_risk
+
+        return load_risk(None)
+
+    def say(task: str, seed: int, pairs: int) -> None:
+        if not args.quiet:
+            print(f"{task} seed {seed}: {pairs} pairs", flush=True)
+
+    return record_explore_transitions(
+        args.out,
+        tasks,
+        range(args.seed, args.seed + args.trials),
+        method=args.method,
+        make_risk=make_risk,
+        progress=say,
+    )
+
+
 def _collect_config(text: str | None) -> CollectConfig:
     """The CollectConfig with ``--planner`` overrides (JSON object of PlannerConfig fields)."""
     from safemimic.cli.options import dataclass_overrides
@@ -89,6 +144,8 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--workers must be >= 1, got {args.workers}")
     if args.out.exists() and args.out.is_dir():
         return _fail(f"--out {args.out} is a directory; give a .h5 file path")
+    if args.task_source != "random" and not args.task_scenes:
+        return _fail("--task-source chooses how --task-scenes records; add --task-scenes")
     if args.task_scenes and args.planner:
         return _fail("--planner has no effect with --task-scenes (no scripted planner runs there); drop it")
     try:
@@ -96,7 +153,9 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, TypeError) as exc:  # json.JSONDecodeError is a ValueError
         return _fail(str(exc))
     try:
-        if args.task_scenes:
+        if args.task_scenes and args.task_source == "exploration":
+            summary = _explore_transitions(args)
+        elif args.task_scenes:
             if args.pairs_per_task < 1:
                 return _fail(f"--pairs-per-task must be >= 1, got {args.pairs_per_task}")
             summary = collect_task_transitions(

@@ -764,6 +764,16 @@ def _attr(v: Any) -> Any:
     return v
 
 
+def read_scene_families(path: str | Path) -> frozenset[str]:
+    """The scene families of the committed episodes of a dataset file (empty if it does not exist)."""
+    p = Path(path)
+    if not p.exists():
+        return frozenset()
+    with _open(p, "r") as f:
+        layout = _validate(f, p, allow_extra_rows=True)
+        return frozenset(_to_str(x) for x in f["scene_family"][: layout.num_episodes])
+
+
 def read_episode_seeds(path: str | Path, scene_families: Iterable[str] | None = None) -> frozenset[int]:
     """Seeds of the committed episodes of a dataset file (empty if the file does not exist), only those
     of ``scene_families`` when given."""

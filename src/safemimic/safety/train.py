@@ -22,12 +22,15 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from safemimic.safety.dataset import (
+    SCENE_FAMILIES,
+    TASK_FAMILY_PREFIX,
     SafetyBatch,
     SafetyDataset,
     SafetyDatasetError,
     Split,
     failure_mode_names,
     read_episode_seeds,
+    read_scene_families,
 )
 from safemimic.safety.metrics import SQF_THRESHOLD, ModeMetrics, ensemble_metrics, metrics_table
 from safemimic.safety.model import PointGrouping, SafetyEnsemble, SafetyModelConfig, group_points
@@ -390,6 +393,14 @@ def train_from_file(
         if not path.is_file():
             raise SafetyDatasetError(
                 f"{path}: no such file; collect one with `safemimic collect --out {path}`"
+            )
+    for path, fams in specs:  # the safety models never train on the evaluation task scenes
+        taken = set(fams) if fams is not None else read_scene_families(path)
+        tasks = sorted(x for x in taken if x.startswith(TASK_FAMILY_PREFIX))
+        if tasks:
+            raise SafetyDatasetError(
+                f"{path}: {', '.join(tasks)} are task-scene transitions, for evaluation only (eval-sqf); "
+                "train on the training families (PATH@" + ",".join(SCENE_FAMILIES) + ")"
             )
     where = " + ".join(str(p) + (f"@{','.join(f)}" if f else "") for p, f in specs)
     # With a single episode there is nothing to hold out: train on all of it.

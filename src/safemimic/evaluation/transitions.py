@@ -1,0 +1,145 @@
+"""Safety-evaluation transitions recorded along the explorer's own decisions in the task scenes.
+
+``safemimic collect --task-scenes`` (``safety.collect.collect_task_transitions``) records short random
+rollouts from each task's start pose: mostly the arm folding onto the torso and the torso's range ends,
+little of what a run meets while grasping, carrying and placing. This module records instead every
+action Algorithm 1 decides on while it adapts a task's demonstration: the state the safety model was
+shown (cloud + proprioception, the observation of the ``candidates`` event), the executed candidate and
+the failure labels the simulator's detectors gave it, on the deployment robot (its physics and depth
+noise), with no simulator state restored. With ``explore_no_sqf`` (the default) no safety model steers
+the run, so one file evaluates every checkpoint on the same transitions; they are never for training
+(``scene_family = "task:<task>"``, ``scene_params["source"] = "exploration"``; ``train-sqf`` refuses
+task-scene families).
+
+Only forward actions chosen among scored candidates are recorded; the undo of a backtrack, the drive's
+hand lift and the grasp transits (checked one action at a time, outside the candidate search) are not.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from safemimic.exploration.config import ExplorationConfig
+from safemimic.safety.collect import CollectSummary, _Recorder, dataset_rates
+from safemimic.world.action import Action
+
+METHODS = ("explore_no_sqf", "safemimic")
+
+
+def transition_seed(task: str, seed: int) -> int:
+    """The episode seed of the trial of ``task`` seeded ``seed``: a stable 63-bit hash of both."""
+    digest = hashlib.blake2b(f"safemimic-explore:{task}:{int(seed)}".encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "big") >> 1
+
+
+class TransitionRecorder:
+    """Explorer recorder (``on_candidates`` / ``on_event``) that keeps one labelled pair per executed
+    candidate: the observation its ``candidates`` event was scored on, the action, the robot's failure
+    labels for it. ``inner`` (e.g. a :class:`~safemimic.exploration.rerun_recorder.RerunRecorder`) is
+    still called."""
+
+    def __init__(self, robot: Any, inner: Any = None) -> None:
+        self.robot = robot
+        self.inner = inner
+        self.pairs = _Recorder()
+        self._scored: dict[int, tuple[Any, set[tuple[float, ...]]]] = {}  # depth -> (obs, actions)
+
+    def on_candidates(self, event: dict[str, Any], obs: Any) -> None:
+        depth = int(event["depth"])
+        for d in [d for d in self._scored if d >= depth]:
+            del self._scored[d]  # a new search at this depth: the deeper ones are over
+        self._scored[depth] = (obs, {tuple(c["action"]) for c in event["candidates"]})
+        if self.inner is not None:
+            self.inner.on_candidates(event, obs)
+
+    def on_event(self, event: dict[str, Any]) -> None:
+        if event.get("type") == "execute" and event.get("kind") == "action" and not event.get("inverse"):
+            key = tuple(event["action"])
+            for depth in sorted(self._scored, reverse=True):
+                obs, actions = self._scored[depth]
+                if key in actions:  # the candidate loop of that depth executed it (after an undo, the
+                    # robot is back where the candidates were scored, as the explorer assumes)
+                    self.pairs.add(
+                        obs.points,
+                        obs.points_valid,
+                        obs.proprio(),
+                        Action(np.asarray(event["action"], dtype=np.float64)),
+                        self.robot.last_safety.labels(),
+                        len(self.pairs.action),
+                    )
+                    break
+        if self.inner is not None:
+            self.inner.on_event(event)
+
+    def __len__(self) -> int:
+        return len(self.pairs.action)
+
+
+def record_explore_transitions(
+    out_path: str | Path,
+    tasks: Sequence[str],
+    seeds: Sequence[int],
+    method: str = "explore_no_sqf",
+    make_risk: Callable[[], Any] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+    config: ExplorationConfig | None = None,
+) -> CollectSummary:
+    """Run ``method`` once per task and seed (``prepare_trial(task, seed)``, the benchmark's trial) and
+    append one episode of its scored, executed candidates to the HDF5 safety dataset ``out_path``
+    (created or resumed: a trial already in the file is skipped). ``make_risk`` builds the safety
+    model ``safemimic`` needs (unused by ``explore_no_sqf``); ``config`` the explorer's (default: the
+    benchmark's). ``progress(task, seed, pairs)`` is called after each new trial."""
+    from safemimic.evaluation.binding import prepare_trial  # noqa: PLC0415 (imports the tasks)
+    from safemimic.evaluation.methods import run_method  # noqa: PLC0415
+    from safemimic.safety.dataset import Episode, SafetyDatasetWriter  # noqa: PLC0415
+
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r} for these transitions; choose from {', '.join(METHODS)}")
+    if not tasks or not seeds:
+        raise ValueError("give at least one task and one seed")
+    if method == "safemimic" and make_risk is None:
+        raise ValueError("safemimic needs a safety model: pass make_risk")
+    risk = make_risk() if method == "safemimic" and make_risk is not None else None
+    path = Path(out_path)
+    t0 = time.perf_counter()
+    new_pairs = new_eps = skipped = 0
+    with SafetyDatasetWriter(path) as writer:
+        for task in tasks:
+            for seed in seeds:
+                s = transition_seed(task, seed)
+                if writer.has_episode(s):
+                    skipped += 1
+                    continue
+                trial = prepare_trial(task, int(seed))
+                rec = TransitionRecorder(trial.robot)
+                result, _ = run_method(method, trial, risk, seed=int(seed), config=config, recorder=rec)
+                num_points = trial.robot.camera.config.num_points
+                params = {"task": task, "trial_seed": int(seed), "method": method, "source": "exploration"}
+                ep = Episode(**rec.pairs.episode(s, f"task:{task}", params, result.final_success, num_points))
+                writer.write_episode(ep)
+                new_pairs += len(rec)
+                new_eps += 1
+                if progress is not None:
+                    progress(task, int(seed), len(rec))
+        total_pairs, total_eps = writer.num_pairs, writer.num_episodes
+    rate, goals = dataset_rates(path)
+    return CollectSummary(
+        path=path,
+        num_pairs=total_pairs,
+        num_episodes=total_eps,
+        new_pairs=new_pairs,
+        new_episodes=new_eps,
+        skipped_episodes=skipped,
+        seconds=time.perf_counter() - t0,
+        positive_rate=rate,
+        goal_rate=goals,
+    )
+
+
+__all__ = ["METHODS", "TransitionRecorder", "record_explore_transitions", "transition_seed"]
