@@ -42,6 +42,17 @@ def test_train_then_eval(data: Path, tmp_path: Path, capsys: pytest.CaptureFixtu
     text = capsys.readouterr().out
     assert "48 pairs" in text and "arm_collision" in text
 
+    mixed = write_synthetic(tmp_path / "mixed.h5", range(100, 103), pairs=4, family="task:boxing")
+    write_synthetic(mixed, range(103, 105), pairs=4, family="task:shelving")
+    args = ["eval-sqf", "--ckpt", str(ckpt), "--data", str(mixed), "--split", "all", "--by-family"]
+    assert main([*args, "--json"]) == 0
+    fams = json.loads(capsys.readouterr().out)["families"]
+    assert {f: v["num_pairs"] for f, v in fams.items()} == {"task:boxing": 12, "task:shelving": 8}
+    assert set(fams["task:boxing"]["modes"]) == set(report["modes"])
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert "task:boxing (12 pairs)" in text and "task:shelving (8 pairs)" in text
+
 
 def test_train_json(data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     ckpt = tmp_path / "sqf.pt"

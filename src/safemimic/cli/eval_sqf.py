@@ -38,6 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--batch-size", type=int, default=64, help="pairs per inference batch")
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     parser.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    parser.add_argument(
+        "--by-family",
+        action="store_true",
+        help="also the metrics of each scene family (a training family, or task:<name>) on its own",
+    )
 
 
 def _fail(message: str) -> int:
@@ -46,6 +51,7 @@ def _fail(message: str) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
     import torch
 
     from safemimic.safety.checkpoint import CheckpointError, load_checkpoint
@@ -97,6 +103,12 @@ def run(args: argparse.Namespace) -> int:
 
     risks = predict_dataset(ckpt.ensemble, data, batch_size=args.batch_size)  # (P, K)
     metrics = ensemble_metrics(risks, data.labels, threshold)
+    pair_family = np.asarray(data.scene_family)[data.episode]  # (P,)
+    families = sorted(set(pair_family.tolist())) if args.by_family else []
+    by_family = {
+        fam: ensemble_metrics(risks[pair_family == fam], data.labels[pair_family == fam], threshold)
+        for fam in families
+    }
     if args.json:
         report: dict[str, Any] = {
             "checkpoint": str(args.ckpt),
@@ -110,9 +122,20 @@ def run(args: argparse.Namespace) -> int:
             "threshold": threshold,
             "modes": {k: m.to_json() for k, m in metrics.items()},
         }
+        if args.by_family:
+            report["families"] = {
+                fam: {
+                    "num_pairs": int(np.count_nonzero(pair_family == fam)),
+                    "modes": {k: m.to_json() for k, m in fm.items()},
+                }
+                for fam, fm in by_family.items()
+            }
         print(json.dumps(report, indent=2))
     else:
         print(f"{args.ckpt} on {args.data} ({args.split}: {len(data)} pairs, {data.num_episodes} episodes)")
         print(f"threshold {threshold}: unsafe when risk > threshold")
         print(metrics_table(metrics))
+        for fam, fm in by_family.items():
+            print(f"\n{fam} ({int(np.count_nonzero(pair_family == fam))} pairs)")
+            print(metrics_table(fm))
     return 0
