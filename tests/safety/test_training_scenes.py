@@ -78,11 +78,12 @@ def test_carry_planner_puts_the_object_in_the_hand_and_drives() -> None:
     held, the goal needs it held, and the nominal steps after the set-up are base motions."""
     from safemimic.safety.planner import PlannerConfig, make_planner
     from safemimic.safety.training_scenes import CarryScene
+    from safemimic.safety.training_scenes.carry import CarryConfig
 
+    assert isinstance(make_scene("carry"), CarryScene)
     held = 0
     for seed in range(3):
-        scene = make_scene("carry")
-        assert isinstance(scene, CarryScene)
+        scene = CarryScene(CarryConfig(empty_hand=0.0))  # every episode grips (the default: 70 %)
         sim = TrainingSim(scene, seed=seed)
         sim.reset(seed)
         planner = make_planner(scene, sim, np.random.default_rng(seed), PlannerConfig(nav_reckless=0.0))
@@ -110,10 +111,12 @@ def test_carry_set_up_resting_in_a_failure_is_redone_or_the_episode_given_up() -
     clear), and after ``setup_attempts`` the episode ends before its first pair (seeds 5 and 7: the left
     arm or the right arm rests on a piece of furniture whatever the posture)."""
     from safemimic.safety.planner import PlannerConfig, make_planner
+    from safemimic.safety.training_scenes import CarryScene
+    from safemimic.safety.training_scenes.carry import CarryConfig
 
     given_up = redone = 0
     for seed in (*range(8), 28):
-        scene = make_scene("carry")
+        scene = CarryScene(CarryConfig(empty_hand=0.0))  # the draw is the scene's last: layouts as before
         sim = TrainingSim(scene, seed=seed)
         sim.reset(seed)
         planner = make_planner(scene, sim, np.random.default_rng(seed), PlannerConfig(nav_reckless=0.0))
@@ -204,3 +207,40 @@ def test_careful_pulls_follow_the_joint_and_stay_under_the_ft_limit() -> None:
     sim.restore(snap)
     sim.act(Action.ee(0.03 * perp / np.linalg.norm(perp)))
     assert sim.monitor.ft.ratio(sim.monitor.wrench) > 0.5  # end of the action: most of the limit
+
+
+def test_an_empty_hand_carry_episode_drives_with_the_open_hand_in_its_posture() -> None:
+    """``CarryConfig.empty_hand``: the set-up's posture, nothing gripped, the gripper open, a set-up at
+    rest clear of every failure (or redone / given up as with an object); the goal is the drive's."""
+    from safemimic.safety.planner import PlannerConfig, make_planner
+    from safemimic.safety.training_scenes import CarryScene
+    from safemimic.safety.training_scenes.carry import CarryConfig
+
+    with pytest.raises(ValueError, match="empty_hand"):
+        CarryConfig(empty_hand=1.5)
+    drove = 0
+    for seed in range(4):
+        scene = CarryScene(CarryConfig(empty_hand=1.0))
+        sim = TrainingSim(scene, seed=seed)
+        sim.reset(seed)
+        arm = [sim.model.joint(f"arm_right_{i}_joint").qposadr[0] for i in range(1, 8)]
+        home = sim.data.qpos[arm].copy()
+        planner = make_planner(scene, sim, np.random.default_rng(seed), PlannerConfig(nav_reckless=0.0))
+        step = planner.next_step()
+        while step is not None and step.joints is not None:
+            sim.move_joints(step.joints)
+            step = planner.next_step()
+        assert scene.params["empty_hand"] is True and scene.params["gripped"] is False
+        assert sim.holding == -1
+        if step is None:
+            continue  # given up: no set-up rested clear
+        drove += 1
+        assert step.action is not None and step.action.moves_base
+        assert not sim.last_safety.unsafe, sim.last_safety.describe()
+        assert float(np.max(np.abs(sim.data.qpos[arm] - home))) > 0.05  # the arm left its home posture
+        assert scene.layout is not None
+        sim.data.qpos[sim.model.joint("base_x").qposadr[0]] = scene.layout.goal[0]
+        sim.data.qpos[sim.model.joint("base_y").qposadr[0]] = scene.layout.goal[1]
+        assert scene.goal_reached(sim.model, sim.data, -1)
+    assert drove >= 2
+    assert CarryConfig().empty_hand == 0.3

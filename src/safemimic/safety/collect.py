@@ -58,8 +58,10 @@ DEFAULT_PAIRS = 43_200  # paper, Fig. "Simulation training domains": 43200 state
 # (``MujocoRobot.set_compliance``), as the explorer does (2026-12-13). 4: a carry set-up that rests in a
 # failure is redone with another posture, the episode given up after three, and a navigation episode
 # whose start rests in a failure is given up (2026-12-13; before, a quarter of the carry set-ups and
-# 5 of 40 navigation starts had a gripper or the object in the furniture).
-COLLECTOR_REVISION = 4
+# 5 of 40 navigation starts had a gripper or the object in the furniture). 5: a share of the carry
+# episodes (``CarryConfig.empty_hand``, 0.3) drives with the hand empty in the sampled posture
+# (2026-12-13, twelfth session).
+COLLECTOR_REVISION = 5
 DEFAULT_FAMILIES: tuple[str, ...] = tuple(FAMILIES)
 
 

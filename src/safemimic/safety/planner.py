@@ -676,8 +676,9 @@ class CarryPlanner(NavigationPlanner):
     """The navigation drive with an object in the hand. Set-up, not recorded: a planned joint move to a
     random carry posture (:class:`~safemimic.safety.training_scenes.carry.CarryConfig` ranges), then
     the object is put between the open fingers (the training simulator may place bodies; gravity is
-    compensated on it until the fingers have closed) and the gripper closes. If no sampled posture is
-    reachable the robot carries at its start posture; if the grip does not take, it drives empty-handed."""
+    compensated on it until the fingers have closed) and the gripper closes (not in an ``empty_hand``
+    episode: it drives with the open hand in that posture). If no sampled posture is reachable the robot
+    carries at its start posture; if the grip does not take, it drives empty-handed."""
 
     family = CarryScene.family
 
@@ -707,7 +708,11 @@ class CarryPlanner(NavigationPlanner):
                 if q is not None:
                     return PlanStep(joints=q, phase="carry_posture")
             self._stage = 2
-            self.gripped = self._grip()
+            if self._scene.empty_hand:  # drive with the open hand in this posture, nothing gripped
+                self.sim.hold(0.2)  # settle; whether it rests in a failure is checked below
+                self.gripped = False
+            else:
+                self.gripped = self._grip()
             self._scene.params["gripped"] = self.gripped
             if self.sim.last_safety.unsafe:
                 # The set-up rests in a failure (an arm or the object in the furniture, the object

@@ -4,7 +4,9 @@ The navigation family drives with the arm in its home posture and the gripper em
 "navigate with X to Y" segment drives with a grasped object and the arm wherever the pick left it. This
 family fills that gap: the navigation layout (furniture, a goal) plus a free object of random shape,
 size, mass and friction that the planner puts in the hand at a random carry posture before driving
-(``safemimic.safety.planner.CarryPlanner``). The hand and the object stick out ahead of the base, so a
+(``safemimic.safety.planner.CarryPlanner``); a share of the episodes (``CarryConfig.empty_hand``)
+drives with the hand empty in that posture, as a task drives on after letting go of a handle or of a
+placed object. The hand and the object stick out ahead of the base, so a
 drive past furniture can hit it with the arm (arm collision, F/T), and a heavy, slippery object can be
 shaken out of the grip by the base's accelerations (object drop).
 
@@ -47,10 +49,18 @@ class CarryConfig:
     # Set-ups (posture + grip) tried until the robot rests clear of every failure; the episode is given
     # up (no pairs) if none does. Ours: a quarter of the set-ups rested in the furniture.
     setup_attempts: int = 3
+    # Share of the episodes that drive with the hand empty (gripper open, no object) in the sampled
+    # posture. Ours: after letting go of a handle or of a placed object every task drives to its next
+    # place with the arm where the manipulation left it, which neither the navigation family (arm home)
+    # nor the carry drives showed; on the development seeds such drives (the fingers into the table an
+    # item waits on, store_in_drawer and load_oven) were 18 of SafeMimic's 66 unsafe explored actions.
+    empty_hand: float = 0.3
 
     def __post_init__(self) -> None:
         if self.setup_attempts < 1:
             raise ValueError(f"setup_attempts must be >= 1 (set-ups tried), got {self.setup_attempts}")
+        if not 0.0 <= self.empty_hand <= 1.0:
+            raise ValueError(f"empty_hand is a share of the episodes, in [0, 1]; got {self.empty_hand}")
 
 
 @dataclass(frozen=True)
@@ -73,6 +83,7 @@ class CarryScene(NavigationScene):
         self.carry_config = config or CarryConfig()
         super().__init__(self.carry_config.navigation)
         self.held: HeldObject | None = None
+        self.empty_hand = False  # drawn in build: this episode drives with the hand empty
 
     def _build(self, spec: mujoco.MjSpec, rng: np.random.Generator) -> SceneInfo:
         info = super()._build(spec, rng)
@@ -98,10 +109,14 @@ class CarryScene(NavigationScene):
             object_mass=mass,
             object_friction=fric,
         )
+        self.empty_hand = bool(rng.random() < c.empty_hand)  # the last draw: the layout and object as before
+        self.params["empty_hand"] = self.empty_hand
         return info
 
     def goal_reached(self, model: mujoco.MjModel, data: mujoco.MjData, holding: int) -> bool:
-        """At the navigation goal with the object still in the hand."""
+        """At the navigation goal with the object still in the hand (an empty-hand episode: at the goal)."""
         if self.held is None:
             raise RuntimeError("CarryScene.goal_reached before build: build the world first")
+        if self.empty_hand:
+            return super().goal_reached(model, data, holding)
         return holding == model.body(self.held.body).id and super().goal_reached(model, data, holding)
