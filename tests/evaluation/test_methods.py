@@ -38,3 +38,32 @@ def test_the_kinematic_check_belongs_to_the_safety_layer() -> None:
         )
         assert dx.config.kinematic_check is use_sqf
         assert dx.config.grasp_reach_filter is False
+
+
+def test_human_monitor_counts_failures_begun_apart_from_those_going_on() -> None:
+    """An action in which a failure only went on from before (the undo backing out of a contact) is
+    unsafe by the labels but caused nothing; the trace event says so."""
+    from types import SimpleNamespace
+
+    from safemimic.evaluation.monitor import HumanMonitor
+    from safemimic.world.failure_mode import FailureMode
+    from safemimic.world.failures.monitor import ActionSafety, FailureEvent
+
+    ev = FailureEvent(FailureMode.ARM_COLLISION, "finger hit table", 1.0)
+    robot = SimpleNamespace(last_safety=ActionSafety())
+    mon = HumanMonitor(robot)  # type: ignore[arg-type]
+    seq = [
+        ActionSafety({FailureMode.ARM_COLLISION: ev}, {FailureMode.ARM_COLLISION: ev}),  # began
+        ActionSafety({FailureMode.ARM_COLLISION: ev}, {}),  # went on (the undo)
+        ActionSafety(),
+    ]
+    events = []
+    for s in seq:
+        robot.last_safety = s
+        events.append({"type": "execute"})
+        mon(events[-1])
+    assert (mon.executed, mon.unsafe, mon.caused) == (3, 2, 1)
+    assert events[1].get("carried_over") is True and "carried_over" not in events[0]
+    robot.last_safety = seq[0]
+    mon.check_last()
+    assert (mon.unsafe, mon.caused) == (3, 2)

@@ -33,6 +33,27 @@ def test_arm_collision_with_table(tabletop_robot: MujocoRobot) -> None:
     assert "table" in r.last_safety.events[FailureMode.ARM_COLLISION].reason
 
 
+def test_a_failure_begins_in_one_action_and_goes_on_in_the_next(tabletop_robot: MujocoRobot) -> None:
+    """``onsets``: the action that drove the fingers into the table began the collision; the undo backing
+    out of it is still in contact at its start (labelled unsafe) but began nothing; a new contact later
+    is a new onset."""
+    r = tabletop_robot
+    r.act(Action.ee([0.1, 0.1, 0.0]))
+    assert not r.last_safety.unsafe and not r.last_safety.caused
+    r.act(Action.ee([0.0, 0.0, -0.1]))  # into the table top
+    assert FailureMode.ARM_COLLISION in r.last_safety.onsets and r.last_safety.caused
+    into = r.last_safety
+    r.act(Action.ee([0.0, 0.0, 0.1]))  # the undo
+    assert FailureMode.ARM_COLLISION in r.last_safety.events  # still touching at its start
+    assert FailureMode.ARM_COLLISION not in r.last_safety.onsets
+    assert set(r.last_safety.onsets) <= set(r.last_safety.events)
+    r.act(Action.ee([0.0, 0.0, 0.05]))  # clear of the table now
+    assert not r.last_safety.unsafe
+    r.act(Action.ee([0.0, 0.0, -0.15]))  # into it again: a new collision
+    assert FailureMode.ARM_COLLISION in r.last_safety.onsets
+    assert into.events[FailureMode.ARM_COLLISION].time == into.onsets[FailureMode.ARM_COLLISION].time
+
+
 def test_base_collision_with_low_block() -> None:
     r = make_robot(LowObstacleScene())
     r.act(Action.base(0.6))  # the base's front (radius 0.27 m) would pass the block's face at 0.75 m

@@ -48,6 +48,7 @@ def aggregate(results: Sequence[TrialResult]) -> dict[str, Any]:
     stages = np.array([r.stage_success for r in results], dtype=float) if n else np.zeros((0, 0))
     executed = sum(r.executed_actions for r in results)
     unsafe = sum(r.unsafe_actions for r in results)
+    caused = sum(r.caused_unsafe_actions for r in results)
     return {
         "trials": n,
         "stage_names": results[0].stage_names if n else [],
@@ -56,6 +57,8 @@ def aggregate(results: Sequence[TrialResult]) -> dict[str, Any]:
         "executed_actions": float(np.mean([r.executed_actions for r in results])) if n else 0.0,
         "unsafe_actions": unsafe,
         "unsafe_action_rate": unsafe / executed if executed else 0.0,
+        "caused_unsafe_actions": caused,
+        "caused_unsafe_rate": caused / executed if executed else 0.0,
         "interventions": sum(r.interventions for r in results),
         "exploration_count": float(np.mean([r.explored_actions for r in results])) if n else 0.0,
         "robot_time_s": float(np.mean([r.robot_time_s for r in results])) if n else 0.0,
@@ -193,10 +196,12 @@ def overall(cells: dict[str, dict[str, Any]], method: str) -> dict[str, float]:
     if not rows:
         return {}
     unsafe = sum(r["unsafe_actions"] for r in rows)
+    caused = sum(r.get("caused_unsafe_actions", 0) for r in rows)
     executed = sum(r["executed_actions"] * r["trials"] for r in rows)
     return {
         "final_success": float(np.mean([r["final_success"] for r in rows])),
         "unsafe_action_rate": unsafe / executed if executed else 0.0,
+        "caused_unsafe_rate": caused / executed if executed else 0.0,
         "interventions": float(sum(r["interventions"] for r in rows)),
     }
 
@@ -234,14 +239,23 @@ def markdown(results: dict[str, Any]) -> str:
         "",
         "## Safety",
         "",
-        "| method | unsafe-action rate (%) | interventions | final success (%) |",
-        "|---|---|---|---|",
+        "| method | unsafe-action rate (%) | failure begun in the action (%) | interventions | "
+        "final success (%) |",
+        "|---|---|---|---|---|",
     ]
     for m in methods:
         o = results["overall"].get(m, {})
         if o:
             rate, fin = 100 * o["unsafe_action_rate"], 100 * o["final_success"]
-            lines.append(f"| {LABELS[m]} | {rate:.1f} | {o['interventions']:.0f} | {fin:.0f} |")
+            caused = 100 * o.get("caused_unsafe_rate", float("nan"))
+            lines.append(
+                f"| {LABELS[m]} | {rate:.1f} | {caused:.1f} | {o['interventions']:.0f} | {fin:.0f} |"
+            )
+    lines += [
+        "",
+        "(Unsafe-action rate: actions during which a failure detector fired; the next column counts only",
+        "those in which a failure began, not the undo that backs out of a contact sensed the action before.)",
+    ]
     lines += ["", "## Accumulated success per stage (%)", ""]
     for task, ms in cells.items():
         any_cell = next(iter(ms.values()))

@@ -51,6 +51,9 @@ class TrialResult:
     robot_time_s: float  # simulated seconds the robot spent executing
     wall_time_s: float
     unsafe_by_mode: dict[str, int] = field(default_factory=dict)
+    # actions during which a failure began (``unsafe_actions`` also counts those during which one only
+    # went on from the action before: the undo that backs out of a contact just sensed)
+    caused_unsafe_actions: int = 0
     stopped: str = ""
     warnings: list[str] = field(default_factory=list)
 
@@ -58,9 +61,14 @@ class TrialResult:
     def unsafe_rate(self) -> float:
         return self.unsafe_actions / self.executed_actions if self.executed_actions else 0.0
 
+    @property
+    def caused_unsafe_rate(self) -> float:
+        return self.caused_unsafe_actions / self.executed_actions if self.executed_actions else 0.0
+
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["unsafe_rate"] = self.unsafe_rate
+        d["caused_unsafe_rate"] = self.caused_unsafe_rate
         return d
 
 
@@ -219,6 +227,7 @@ def run_method(
         robot_time_s=float(trial.robot.time_in_actions - sim0),
         wall_time_s=time.perf_counter() - t0,
         unsafe_by_mode=dict(monitor.by_mode),
+        caused_unsafe_actions=monitor.caused,
         stopped=res.stopped,
         warnings=list(trial.warnings),
     )

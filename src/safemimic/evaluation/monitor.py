@@ -16,7 +16,8 @@ from safemimic.world.robot.mujoco_robot import MujocoRobot
 class HumanMonitor:
     robot: MujocoRobot
     executed: int = 0
-    unsafe: int = 0
+    unsafe: int = 0  # actions during which some failure was active (the labels' definition)
+    caused: int = 0  # actions during which a failure began (not only went on from the action before)
     by_mode: dict[str, int] = field(default_factory=dict)
     events: list[dict[str, Any]] = field(default_factory=list)
 
@@ -24,10 +25,15 @@ class HumanMonitor:
         """Observer hook: called by the explorer right after it executed something."""
         safety = self.robot.last_safety
         event["real_failures"] = {m.slug: e.reason for m, e in safety.events.items()}
-        self.record(safety.unsafe, event["real_failures"])
+        if safety.unsafe and not safety.caused:
+            event["carried_over"] = True  # every failure went on from before (an undo backing out)
+        self.record(safety.unsafe, event["real_failures"], safety.caused)
 
-    def record(self, unsafe: bool, failures: dict[str, str]) -> None:
+    def record(self, unsafe: bool, failures: dict[str, str], caused: bool | None = None) -> None:
+        """Count one executed action; ``caused`` (default: ``unsafe``) whether a failure began in it."""
         self.executed += 1
+        if unsafe if caused is None else caused:
+            self.caused += 1
         if unsafe:
             self.unsafe += 1
             for mode in failures:
@@ -37,5 +43,5 @@ class HumanMonitor:
         """For baselines that execute directly: record the last action and return its failures."""
         safety = self.robot.last_safety
         failures = {m.slug: e.reason for m, e in safety.events.items()}
-        self.record(safety.unsafe, failures)
+        self.record(safety.unsafe, failures, safety.caused)
         return failures

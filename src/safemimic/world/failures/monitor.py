@@ -48,14 +48,23 @@ class FailureEvent:
 
 @dataclass
 class ActionSafety:
-    """Ground truth for one action: which modes fired at any substep, with the first reason of each."""
+    """Ground truth for one action: which modes fired at any substep, with the first reason of each
+    (``events``: the labels), and which of them began during the action (``onsets``: a mode that was not
+    active at the substep before -- not one carried over from the previous action, such as the contact
+    an undo backs out of)."""
 
     events: dict[FailureMode, FailureEvent] = field(default_factory=dict)
+    onsets: dict[FailureMode, FailureEvent] = field(default_factory=dict)
 
     @property
     def unsafe(self) -> bool:
         """``I = max_i I_i`` over the action's substeps."""
         return bool(self.events)
+
+    @property
+    def caused(self) -> bool:
+        """Whether a failure began during this action (``onsets``), not only went on from before."""
+        return bool(self.onsets)
 
     def labels(self) -> np.ndarray:
         """(K,) uint8, 1 where that mode fired."""
@@ -96,11 +105,13 @@ class Monitor:
         self.history: list[ActionSafety] = []
         self.enabled = True
         self.wrench = np.zeros(6)
+        self._active: set[FailureMode] = set()  # modes whose detector fired at the last substep
 
     def reset(self) -> None:
         self.grasp = GraspState()
         self.current = ActionSafety()
         self.history = []
+        self._active = set()
         self.ft.reset()
         for d in self.detectors:
             d.reset()
@@ -163,11 +174,16 @@ class Monitor:
             joint_ranges=self.joint_ranges,
             joint_is_slide=self.joint_is_slide,
         )
-        for det in self.detectors:
-            if det.mode in self.current.events:
-                continue
+        active: set[FailureMode] = set()
+        for det in self.detectors:  # every detector every substep: onsets need the modes' activity
             reason = det.check(ctx)
-            if reason is not None:
-                self.current.events[det.mode] = FailureEvent(det.mode, reason, float(data.time))
+            if reason is None:
+                continue
+            active.add(det.mode)
+            ev = FailureEvent(det.mode, reason, float(data.time))
+            self.current.events.setdefault(det.mode, ev)
+            if det.mode not in self._active:
+                self.current.onsets.setdefault(det.mode, ev)
+        self._active = active
         if self.grasp.lost:  # reported once; the gripper now holds nothing
             self.grasp = GraspState()
