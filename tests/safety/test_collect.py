@@ -133,15 +133,21 @@ def test_resume_after_killed_subprocess(tmp_path: Path) -> None:
     with h5py.File(path, "r") as f:
         done_pairs, done_eps = int(f.attrs["num_pairs"]), int(f.attrs["num_episodes"])
     s = collect(path, num_pairs=done_pairs + 1, workers=1, seed=11, config=TINY, progress=False)
-    assert s.skipped_episodes == done_eps and s.new_episodes == 1
+    # One new episode with pairs; a given-up one (no pairs: seed 11's episode 3, a carry set-up that
+    # rests in a failure whatever the posture) may come before it, so a kill right after episode 2
+    # resumes with two (this test failed then, by the kill's timing).
+    assert s.skipped_episodes == done_eps and s.new_episodes >= 1
+    n = done_eps + s.new_episodes
     resumed = arrays(path)
     fams = DEFAULT_FAMILIES
-    assert resumed["episode_seed"].tolist() == [episode_seed(11, e) for e in range(done_eps + 1)]
-    last = run_episode(episode_family(fams, done_eps), episode_seed(11, done_eps), TINY)
-    rows = resumed["episode"] == done_eps
-    np.testing.assert_array_equal(resumed["labels"][rows], last.labels)
-    np.testing.assert_array_equal(resumed["action"][rows], last.action)
-    np.testing.assert_array_equal(resumed["points"][rows], last.points)
+    assert resumed["episode_seed"].tolist() == [episode_seed(11, e) for e in range(n)]
+    for e in range(done_eps, n):
+        fresh = run_episode(episode_family(fams, e), episode_seed(11, e), TINY)
+        rows = resumed["episode"] == e
+        assert (fresh.num_pairs > 0) == (e == n - 1)
+        np.testing.assert_array_equal(resumed["labels"][rows], fresh.labels)
+        np.testing.assert_array_equal(resumed["action"][rows], fresh.action)
+        np.testing.assert_array_equal(resumed["points"][rows], fresh.points)
 
 
 @pytest.mark.skipif(os.environ.get("SAFEMIMIC_SKIP_RAY") == "1", reason="SAFEMIMIC_SKIP_RAY=1")
