@@ -20,6 +20,8 @@ def test_one_trial_benchmark(tmp_path: Path) -> None:
         "executed_actions",
         "unsafe_actions",
         "unsafe_action_rate",
+        "caused_unsafe_actions",
+        "caused_unsafe_rate",
         "interventions",
         "exploration_count",
         "robot_time_s",
@@ -30,6 +32,16 @@ def test_one_trial_benchmark(tmp_path: Path) -> None:
     assert cell["executed_actions"] > 0
     assert (tmp_path / "out" / "success.png").stat().st_size > 1000
     assert "Final success" in (tmp_path / "out" / "results.md").read_text()
+    assert 0 <= cell["caused_unsafe_actions"] <= cell["unsafe_actions"]
+    assert data["overall"]["direct_no_sqf"]["caused_unsafe_rate"] is not None
+    # results written before failure onsets were recorded: the column reads unknown, not 0
+    from safemimic.evaluation.benchmark import markdown, overall
+
+    old = {t: {m: {k: v for k, v in c.items() if not k.startswith("caused")} for m, c in ms.items()}
+           for t, ms in data["cells"].items()}  # fmt: skip
+    assert overall(old, "direct_no_sqf")["caused_unsafe_rate"] is None
+    table = markdown({**data, "cells": old, "overall": {"direct_no_sqf": overall(old, "direct_no_sqf")}})
+    assert "| Direct Execution (w/o SQF) | " in table and " | - | " in table
 
 
 def _no_risk() -> None:

@@ -234,8 +234,11 @@ def test_training_refuses_task_scene_transitions(tmp_path: Path) -> None:
     path = write_synthetic(tmp_path / "t.h5", range(0, 4), pairs=4, family="carry")
     write_synthetic(path, range(10, 12), pairs=4, family="task:boxing")
     cfg = TrainConfig(epochs=1, batch_size=8, heldout_fraction=0.3)
-    with pytest.raises(SafetyDatasetError, match="task:boxing are task-scene transitions"):
+    with pytest.raises(SafetyDatasetError, match=f"take only its training families: {path}@carry"):
         train_from_file(path, tmp_path / "a.pt", cfg, tiny_config(), progress=False)
+    only = write_synthetic(tmp_path / "only.h5", range(20, 22), pairs=4, family="task:shelving")
+    with pytest.raises(SafetyDatasetError, match="holds no training family"):
+        train_from_file(only, tmp_path / "a.pt", cfg, tiny_config(), progress=False)
     with pytest.raises(SafetyDatasetError, match="evaluation only"):
         train_from_file(f"{path}@carry,task:boxing", tmp_path / "b.pt", cfg, tiny_config(), progress=False)
     assert not (tmp_path / "a.pt").exists() and not (tmp_path / "b.pt").exists()

@@ -50,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "candidate the explorer executes while adapting the task's demonstration",
     )
     parser.add_argument(
-        "--trials", type=int, default=5, help="with --task-source exploration: trials per task (default 5)"
+        "--trials", type=int, default=None, help="with --task-source exploration: trials per task (default 5)"
     )
     parser.add_argument(
         "--tasks",
@@ -60,7 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--method",
-        default="explore_no_sqf",
+        default=None,
         help="with --task-source exploration: explore_no_sqf (default: no safety model steers, so the "
         "file evaluates any checkpoint) or safemimic (the shipped checkpoint's own decisions)",
     )
@@ -97,10 +97,12 @@ def _explore_transitions(args: argparse.Namespace) -> CollectSummary:
     from safemimic.evaluation.transitions import METHODS, record_explore_transitions
     from safemimic.tasks import TASKS
 
-    if args.trials < 1:
-        raise ValueError(f"--trials must be >= 1, got {args.trials}")
-    if args.method not in METHODS:
-        raise ValueError(f"--method {args.method!r}: choose from {', '.join(METHODS)}")
+    trials = 5 if args.trials is None else args.trials
+    method = "explore_no_sqf" if args.method is None else args.method
+    if trials < 1:
+        raise ValueError(f"--trials must be >= 1, got {trials}")
+    if method not in METHODS:
+        raise ValueError(f"--method {method!r}: choose from {', '.join(METHODS)}")
     tasks = list(TASKS) if args.tasks is None else list(args.tasks)
     unknown = [t for t in tasks if t not in TASKS]
     if unknown:
@@ -108,8 +110,12 @@ def _explore_transitions(args: argparse.Namespace) -> CollectSummary:
 
     def make_risk() -> object:
         from safemimic.evaluation.risk_loader import load_risk
+        from safemimic.safety.checkpoint import CheckpointError
 
-        return load_risk(None)
+        try:
+            return load_risk(None)
+        except CheckpointError as exc:
+            raise ValueError(str(exc)) from None
 
     def say(task: str, seed: int, pairs: int) -> None:
         if not args.quiet:
@@ -118,8 +124,8 @@ def _explore_transitions(args: argparse.Namespace) -> CollectSummary:
     return record_explore_transitions(
         args.out,
         tasks,
-        range(args.seed, args.seed + args.trials),
-        method=args.method,
+        range(args.seed, args.seed + trials),
+        method=method,
         make_risk=make_risk,
         progress=say,
     )
@@ -146,6 +152,12 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--out {args.out} is a directory; give a .h5 file path")
     if args.task_source != "random" and not args.task_scenes:
         return _fail("--task-source chooses how --task-scenes records; add --task-scenes")
+    options = {"--trials": args.trials, "--tasks": args.tasks, "--method": args.method}
+    given = [flag for flag, value in options.items() if value is not None]
+    if given and args.task_source != "exploration":
+        return _fail(f"{' '.join(given)} only apply with --task-scenes --task-source exploration")
+    if args.task_source == "exploration" and (args.ray_address or args.workers != 2):
+        return _fail("--task-source exploration runs its trials one by one: drop --workers/--ray-address")
     if args.task_scenes and args.planner:
         return _fail("--planner has no effect with --task-scenes (no scripted planner runs there); drop it")
     try:

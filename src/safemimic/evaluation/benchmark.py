@@ -191,17 +191,18 @@ def run_benchmark(
     return out
 
 
-def overall(cells: dict[str, dict[str, Any]], method: str) -> dict[str, float]:
+def overall(cells: dict[str, dict[str, Any]], method: str) -> dict[str, float | None]:
     rows = [c[method] for c in cells.values() if method in c]
     if not rows:
         return {}
     unsafe = sum(r["unsafe_actions"] for r in rows)
+    known = all("caused_unsafe_actions" in r for r in rows)  # results written before onsets: unknown
     caused = sum(r.get("caused_unsafe_actions", 0) for r in rows)
     executed = sum(r["executed_actions"] * r["trials"] for r in rows)
     return {
         "final_success": float(np.mean([r["final_success"] for r in rows])),
         "unsafe_action_rate": unsafe / executed if executed else 0.0,
-        "caused_unsafe_rate": caused / executed if executed else 0.0,
+        "caused_unsafe_rate": (caused / executed if executed else 0.0) if known else None,
         "interventions": float(sum(r["interventions"] for r in rows)),
     }
 
@@ -247,14 +248,14 @@ def markdown(results: dict[str, Any]) -> str:
         o = results["overall"].get(m, {})
         if o:
             rate, fin = 100 * o["unsafe_action_rate"], 100 * o["final_success"]
-            caused = 100 * o.get("caused_unsafe_rate", float("nan"))
-            lines.append(
-                f"| {LABELS[m]} | {rate:.1f} | {caused:.1f} | {o['interventions']:.0f} | {fin:.0f} |"
-            )
+            c = o.get("caused_unsafe_rate")
+            caused = "-" if c is None else f"{100 * c:.1f}"
+            lines.append(f"| {LABELS[m]} | {rate:.1f} | {caused} | {o['interventions']:.0f} | {fin:.0f} |")
     lines += [
         "",
         "(Unsafe-action rate: actions during which a failure detector fired; the next column counts only",
-        "those in which a failure began, not the undo that backs out of a contact sensed the action before.)",
+        "those in which a failure began, not those where one only went on from the action before -- mostly",
+        "the undo that backs out of a contact just sensed.)",
     ]
     lines += ["", "## Accumulated success per stage (%)", ""]
     for task, ms in cells.items():

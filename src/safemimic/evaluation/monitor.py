@@ -26,7 +26,7 @@ class HumanMonitor:
         safety = self.robot.last_safety
         event["real_failures"] = {m.slug: e.reason for m, e in safety.events.items()}
         if safety.unsafe and not safety.caused:
-            event["carried_over"] = True  # every failure went on from before (an undo backing out)
+            event["carried_over"] = True  # every failure only went on from before (mostly an undo)
         self.record(safety.unsafe, event["real_failures"], safety.caused)
 
     def record(self, unsafe: bool, failures: dict[str, str], caused: bool | None = None) -> None:

@@ -11,8 +11,10 @@ the run, so one file evaluates every checkpoint on the same transitions; they ar
 (``scene_family = "task:<task>"``, ``scene_params["source"] = "exploration"``; ``train-sqf`` refuses
 task-scene families).
 
-Only forward actions chosen among scored candidates are recorded; the undo of a backtrack, the drive's
-hand lift and the grasp transits (checked one action at a time, outside the candidate search) are not.
+Only the candidates the search executes are recorded (their execute events name the search step);
+the undo of a backtrack, the drive's hand lift, a planned release and the grasp transits (checked one
+action at a time, outside the search) are not. A file is one method's: resuming it with another records
+that method's trials beside; after a change of the explorer or the tasks, start a new file.
 """
 
 from __future__ import annotations
@@ -32,48 +34,67 @@ from safemimic.world.action import Action
 METHODS = ("explore_no_sqf", "safemimic")
 
 
-def transition_seed(task: str, seed: int) -> int:
-    """The episode seed of the trial of ``task`` seeded ``seed``: a stable 63-bit hash of both."""
-    digest = hashlib.blake2b(f"safemimic-explore:{task}:{int(seed)}".encode(), digest_size=8).digest()
+def transition_seed(task: str, seed: int, method: str = "explore_no_sqf") -> int:
+    """The episode seed of ``method``'s trial of ``task`` seeded ``seed``: a stable 63-bit hash of all
+    three (a file resumed with another method records its trials anew)."""
+    digest = hashlib.blake2b(
+        f"safemimic-explore:{method}:{task}:{int(seed)}".encode(), digest_size=8
+    ).digest()
     return int.from_bytes(digest, "big") >> 1
 
 
 class TransitionRecorder:
     """Explorer recorder (``on_candidates`` / ``on_event``) that keeps one labelled pair per executed
     candidate: the observation its ``candidates`` event was scored on, the action, the robot's failure
-    labels for it. ``inner`` (e.g. a :class:`~safemimic.exploration.rerun_recorder.RerunRecorder`) is
-    still called."""
+    labels for it. A candidate's execute event names its search step (``segment``, ``depth``); actions
+    outside the search carry no depth and are not recorded. ``inner`` (e.g. a
+    :class:`~safemimic.exploration.rerun_recorder.RerunRecorder`) is still called.
+
+    ``sibling`` (per pair, also in the episode's ``scene_params["sibling"]``): how many candidates of the
+    same search step ran before this one (0: the first; later ones start where the undo of the one before
+    left the robot, which is the scored state up to what the undo could not restore: a yielded wrist, a
+    pushed object, a contact the undo did not clear). ``caused`` (``scene_params["caused"]``): whether a
+    failure began in the action (``ActionSafety.caused``), not only went on from the one before."""
 
     def __init__(self, robot: Any, inner: Any = None) -> None:
         self.robot = robot
         self.inner = inner
         self.pairs = _Recorder()
-        self._scored: dict[int, tuple[Any, set[tuple[float, ...]]]] = {}  # depth -> (obs, actions)
+        self.sibling: list[int] = []
+        self.caused: list[bool] = []
+        # (segment, depth) -> (observation, candidate actions, candidates executed so far)
+        self._scored: dict[tuple[int, int], tuple[Any, set[tuple[float, ...]], int]] = {}
 
     def on_candidates(self, event: dict[str, Any], obs: Any) -> None:
-        depth = int(event["depth"])
-        for d in [d for d in self._scored if d >= depth]:
-            del self._scored[d]  # a new search at this depth: the deeper ones are over
-        self._scored[depth] = (obs, {tuple(c["action"]) for c in event["candidates"]})
+        key = (int(event["segment"]), int(event["depth"]))
+        self._scored[key] = (obs, {tuple(c["action"]) for c in event["candidates"]}, 0)
         if self.inner is not None:
             self.inner.on_candidates(event, obs)
 
     def on_event(self, event: dict[str, Any]) -> None:
-        if event.get("type") == "execute" and event.get("kind") == "action" and not event.get("inverse"):
-            key = tuple(event["action"])
-            for depth in sorted(self._scored, reverse=True):
-                obs, actions = self._scored[depth]
-                if key in actions:  # the candidate loop of that depth executed it (after an undo, the
-                    # robot is back where the candidates were scored, as the explorer assumes)
-                    self.pairs.add(
-                        obs.points,
-                        obs.points_valid,
-                        obs.proprio(),
-                        Action(np.asarray(event["action"], dtype=np.float64)),
-                        self.robot.last_safety.labels(),
-                        len(self.pairs.action),
-                    )
-                    break
+        if (
+            event.get("type") == "execute"
+            and event.get("kind") == "action"
+            and not event.get("inverse")
+            and event.get("depth") is not None
+        ):
+            key = (int(event["segment"]), int(event["depth"]))
+            found = self._scored.get(key)
+            action = tuple(event["action"])
+            if found is not None and action in found[1]:
+                obs, actions, ran = found
+                safety = self.robot.last_safety
+                self.pairs.add(
+                    obs.points,
+                    obs.points_valid,
+                    obs.proprio(),
+                    Action(np.asarray(event["action"], dtype=np.float64)),
+                    safety.labels(),
+                    len(self.pairs.action),
+                )
+                self.sibling.append(ran)
+                self.caused.append(bool(safety.caused))
+                self._scored[key] = (obs, actions, ran + 1)
         if self.inner is not None:
             self.inner.on_event(event)
 
@@ -112,7 +133,7 @@ def record_explore_transitions(
     with SafetyDatasetWriter(path) as writer:
         for task in tasks:
             for seed in seeds:
-                s = transition_seed(task, seed)
+                s = transition_seed(task, seed, method)
                 if writer.has_episode(s):
                     skipped += 1
                     continue
@@ -120,7 +141,14 @@ def record_explore_transitions(
                 rec = TransitionRecorder(trial.robot)
                 result, _ = run_method(method, trial, risk, seed=int(seed), config=config, recorder=rec)
                 num_points = trial.robot.camera.config.num_points
-                params = {"task": task, "trial_seed": int(seed), "method": method, "source": "exploration"}
+                params = {
+                    "task": task,
+                    "trial_seed": int(seed),
+                    "method": method,
+                    "source": "exploration",
+                    "sibling": rec.sibling,
+                    "caused": rec.caused,
+                }
                 ep = Episode(**rec.pairs.episode(s, f"task:{task}", params, result.final_success, num_points))
                 writer.write_episode(ep)
                 new_pairs += len(rec)

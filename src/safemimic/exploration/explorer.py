@@ -251,7 +251,9 @@ class Explorer:
         self._kinematic = KinematicCheck(robot)
 
     # -- primitive steps ----------------------------------------------------------------------------
-    def _record(self, kind: str, action: Action | None, inverse: bool, q_safe: float | None) -> None:
+    def _record(
+        self, kind: str, action: Action | None, inverse: bool, q_safe: float | None, depth: int | None = None
+    ) -> None:
         self.actions_executed += 1
         self._segment_actions += 1
         obs_ee = self.robot.ee_pose()[:3].tolist() if hasattr(self.robot, "ee_pose") else None
@@ -264,6 +266,7 @@ class Explorer:
             q_safe=q_safe,
             ee=obs_ee,
             real_failures={},
+            **({} if depth is None else {"depth": depth}),
         )
         if self.observer is not None:
             self.observer(ev)
@@ -272,12 +275,16 @@ class Explorer:
         if self.actions_executed >= self.config.max_total_actions:
             raise _Stop(f"reached the cap of {self.config.max_total_actions} actions")
 
-    def _do_action(self, a: Action, q_safe: float | None = None, count: bool = True) -> Any:
+    def _do_action(
+        self, a: Action, q_safe: float | None = None, count: bool = True, depth: int | None = None
+    ) -> Any:
+        """Execute ``a`` and push it on the undo stack; ``depth``: the candidate search's step it was
+        chosen at (in the trace's execute event; None for the actions outside the search)."""
         out = self.robot.act(a)
         self.stack.append(_Step("action", action=a))
         if count:
             self._budget_used += 1
-        self._record("action", a, False, q_safe)
+        self._record("action", a, False, q_safe, depth)
         return out
 
     def _do_joints(self, q: np.ndarray) -> Any:
@@ -422,7 +429,7 @@ class Explorer:
             self.explored += 1
             reads = getattr(self.robot, "joint_state", None)  # a stub robot may have no encoders
             before = reads() if self.config.sensed_failure_reflex and reads is not None else None
-            out = self._do_action(Action(cands[i]), float(q[i]))
+            out = self._do_action(Action(cands[i]), float(q[i]), depth=t)
             sensed = self._sensed_failure(out, before)
             if sensed and seg.kind == MANIPULATION and self._succeeded(seg):
                 return True  # blocked where the goal holds (a drawer pushed shut)

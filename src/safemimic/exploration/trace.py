@@ -10,7 +10,8 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``execute``: ``segment``, ``kind`` (``action`` | ``joints`` | ``grasp``), ``action`` ([10] or null),
   ``inverse`` (bool: a backtrack step), ``q_safe`` (float or null), ``ee`` ([3] base frame),
   ``base`` ([3] world), ``real_failures`` ({mode: reason}, filled in by the evaluation's observer, which also
-  sets ``carried_over`` True where every failure only went on from the action before);
+  sets ``carried_over`` True where every failure only went on from the action before), and ``depth``
+  (int) for a candidate chosen by the search at that step (absent for the actions outside it);
 * ``backtrack``: ``segment``, ``to`` (``step`` | ``segment`` | ``grasp``), ``reason`` ("no safe
   continuation", "sensed failure: ..." for the sensed-failure reflex, ...);
 * ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``;

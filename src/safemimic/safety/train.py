@@ -398,9 +398,15 @@ def train_from_file(
         taken = set(fams) if fams is not None else read_scene_families(path)
         tasks = sorted(x for x in taken if x.startswith(TASK_FAMILY_PREFIX))
         if tasks:
+            keep = sorted(x for x in read_scene_families(path) if x in SCENE_FAMILIES)
+            hint = (
+                f"take only its training families: {path}@{','.join(keep)}"
+                if keep
+                else "it holds no training family: collect some with `safemimic collect` (no --task-scenes)"
+            )
             raise SafetyDatasetError(
                 f"{path}: {', '.join(tasks)} are task-scene transitions, for evaluation only (eval-sqf); "
-                "train on the training families (PATH@" + ",".join(SCENE_FAMILIES) + ")"
+                + hint
             )
     where = " + ".join(str(p) + (f"@{','.join(f)}" if f else "") for p, f in specs)
     # With a single episode there is nothing to hold out: train on all of it.
