@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from safemimic.exploration.config import ExplorationConfig
-from safemimic.safety.collect import CollectSummary, _Recorder, dataset_rates
+from safemimic.safety.collect import CollectSummary, _Recorder
 from safemimic.world.action import Action
 
 METHODS = ("explore_no_sqf", "safemimic")
@@ -155,19 +155,7 @@ def record_explore_transitions(
                 new_eps += 1
                 if progress is not None:
                     progress(task, int(seed), len(rec))
-        total_pairs, total_eps = writer.num_pairs, writer.num_episodes
-    rate, goals = dataset_rates(path)
-    return CollectSummary(
-        path=path,
-        num_pairs=total_pairs,
-        num_episodes=total_eps,
-        new_pairs=new_pairs,
-        new_episodes=new_eps,
-        skipped_episodes=skipped,
-        seconds=time.perf_counter() - t0,
-        positive_rate=rate,
-        goal_rate=goals,
-    )
+    return CollectSummary.of_file(path, new_pairs, new_eps, skipped, time.perf_counter() - t0)
 
 
 __all__ = ["METHODS", "TransitionRecorder", "record_explore_transitions", "transition_seed"]

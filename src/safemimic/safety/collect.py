@@ -279,6 +279,26 @@ class CollectSummary:
     def rates_line(self) -> str:
         return " ".join(f"{m.slug}={self.positive_rate[int(m)]:.3f}" for m in FailureMode)
 
+    @classmethod
+    def of_file(
+        cls, path: Path, new_pairs: int, new_episodes: int, skipped_episodes: int, seconds: float
+    ) -> CollectSummary:
+        """The summary of a collection call that wrote ``path`` (its counts and rates read back)."""
+        with h5py.File(path, "r") as f:
+            num_pairs, num_episodes = int(f.attrs["num_pairs"]), int(f.attrs["num_episodes"])
+        rate, goals = dataset_rates(path)
+        return cls(
+            path=path,
+            num_pairs=num_pairs,
+            num_episodes=num_episodes,
+            new_pairs=new_pairs,
+            new_episodes=new_episodes,
+            skipped_episodes=skipped_episodes,
+            seconds=seconds,
+            positive_rate=rate,
+            goal_rate=goals,
+        )
+
 
 def _check_families(families: Sequence[str]) -> tuple[str, ...]:
     fams = tuple(families)
@@ -465,20 +485,7 @@ def collect(
                 if close is not None:
                     close()
         bar.close()
-        total_pairs, total_eps = writer.num_pairs, writer.num_episodes
-    seconds = time.perf_counter() - t0
-    rate, goals = dataset_rates(path)
-    return CollectSummary(
-        path=path,
-        num_pairs=total_pairs,
-        num_episodes=total_eps,
-        new_pairs=new_pairs,
-        new_episodes=new_eps,
-        skipped_episodes=start,
-        seconds=seconds,
-        positive_rate=rate,
-        goal_rate=goals,
-    )
+    return CollectSummary.of_file(path, new_pairs, new_eps, start, time.perf_counter() - t0)
 
 
 def dataset_rates(path: str | Path) -> tuple[np.ndarray, dict[str, float]]:
@@ -555,19 +562,7 @@ def collect_task_transitions(
                 pairs += ep.num_pairs
                 new_pairs += ep.num_pairs
                 new_eps += 1
-        total_pairs, total_eps = writer.num_pairs, writer.num_episodes
-    rate, goals = dataset_rates(path)
-    return CollectSummary(
-        path=path,
-        num_pairs=total_pairs,
-        num_episodes=total_eps,
-        new_pairs=new_pairs,
-        new_episodes=new_eps,
-        skipped_episodes=skipped,
-        seconds=time.perf_counter() - t0,
-        positive_rate=rate,
-        goal_rate=goals,
-    )
+    return CollectSummary.of_file(path, new_pairs, new_eps, skipped, time.perf_counter() - t0)
 
 
 def _task_rollout(
