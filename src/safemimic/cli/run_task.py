@@ -80,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {'ok ' if ok else '-- '} {name}")
         print(
             f"  executed {result.executed_actions} actions, unsafe {result.unsafe_actions} "
-            f"({100 * result.unsafe_rate:.1f} %), explored {result.explored_actions}, "
+            f"({100 * result.unsafe_rate:.1f} %; a failure began in {result.caused_unsafe_actions}), "
+            f"explored {result.explored_actions}, "
             f"robot time {result.robot_time_s:.0f} s, wall {result.wall_time_s:.0f} s"
         )
         for w in result.warnings:
