@@ -243,7 +243,7 @@ class Explorer:
         self._sensed: list[tuple[int, np.ndarray, np.ndarray]] = []
         self._grasp_epoch = 0  # grasp attempts so far: a remembered failure holds for one grasp only
         self._sensed_kind = ""  # what the last sensed failure was: "joint_limit", "blocked", "force_torque"
-        self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _next_grasp
+        self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _try_grasp_modes
         self._reach_offset = 0  # set by _reach_grasp: where the next base offset search begins
         self._handle_held = False  # the last grasp segment took a handle (``_hold_mode``)
         self._grasp_heights: tuple[float, float] | None = None  # (robot tool z, human wrist z) at the grasp
@@ -1066,7 +1066,15 @@ class Explorer:
             set_compliance(self._handle_held)
 
     def _next_grasp(self, ctx: _GraspContext, seg: SegmentGoal) -> bool:
-        """Execute the next untried grasp mode of ``ctx``; on a second visit the modes are re-detected
+        """Execute the next untried grasp mode of ``ctx`` (:meth:`_try_grasp_modes`); a grasp that holds
+        has its heights noted for ``_height_matched`` (:meth:`_note_grasp`)."""
+        ok = self._try_grasp_modes(ctx, seg)
+        if ok:
+            self._note_grasp(seg)
+        return ok
+
+    def _try_grasp_modes(self, ctx: _GraspContext, seg: SegmentGoal) -> bool:
+        """The modes of ``ctx`` in order until one holds; on a second visit the modes are re-detected
         from a fresh observation (the object may have moved) and matched to the planned ones by approach."""
         while ctx.modes:
             planned = ctx.modes.pop(0)
@@ -1114,7 +1122,6 @@ class Explorer:
                         stopped = f"no grasp mode of {seg.name} worked"
                         break
                     grasp = ctx
-                    self._note_grasp(seg)
                     done[i] = reached[i] = True
                     outcomes[i] = SegmentOutcome(seg.name, True, self._segment_actions, ctx.tried - 1)
                     i += 1
@@ -1145,7 +1152,6 @@ class Explorer:
                     if not self._next_grasp(grasp, segments[grasp.index]):
                         stopped = f"no grasp mode of {segments[grasp.index].name} worked"
                         break
-                    self._note_grasp(segments[grasp.index])
                     done[grasp.index] = True
                     outcomes[grasp.index] = SegmentOutcome(
                         segments[grasp.index].name, True, 0, grasp.tried - 1
