@@ -49,3 +49,21 @@ def test_restore_brings_back_the_sensor_reading_and_filter() -> None:
     sim.restore(snap)
     sim.act(a)
     np.testing.assert_allclose(sim.observe().wrench, first, atol=1e-9)
+
+
+def test_restore_brings_back_which_failures_were_active() -> None:
+    """A failure onset is relative to the modes active before the action: a restored clear state gives
+    the same onsets whatever branch (one ending in the table) ran last."""
+    from safemimic.world.failure_mode import FailureMode
+
+    sim = TrainingSim(TabletopScene())
+    sim.reset(seed=0)
+    sim.act(Action.ee([0.1, 0.1, 0.0]))  # over the table, clear of it
+    snap = sim.snapshot()
+    assert snap.active_failures == frozenset()
+    sim.act(Action.ee([0.0, 0.0, -0.1]))  # a branch into the table top
+    assert FailureMode.ARM_COLLISION in sim.monitor.active_failures
+    sim.restore(snap)
+    assert sim.monitor.active_failures == frozenset()
+    sim.act(Action.ee([0.0, 0.0, -0.1]))
+    assert FailureMode.ARM_COLLISION in sim.last_safety.onsets  # began here, as from the snapshot

@@ -107,6 +107,15 @@ class Monitor:
         self.wrench = np.zeros(6)
         self._active: set[FailureMode] = set()  # modes whose detector fired at the last substep
 
+    @property
+    def active_failures(self) -> frozenset[FailureMode]:
+        """The modes whose detector fired at the last substep (what a failure onset is relative to)."""
+        return frozenset(self._active)
+
+    @active_failures.setter
+    def active_failures(self, modes: frozenset[FailureMode]) -> None:
+        self._active = set(modes)
+
     def reset(self) -> None:
         self.grasp = GraspState()
         self.current = ActionSafety()

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import mink
 import numpy as np
 
+from safemimic.world.failure_mode import FailureMode
 from safemimic.world.robot.mujoco_robot import MujocoRobot
 
 
@@ -39,6 +40,8 @@ class SimSnapshot:
     # branch that opened the hand must not leave the restored (holding) state stiff.
     gripper_open: bool = True
     compliant: bool = False
+    # The failure modes active at the last substep (the monitor's onsets are relative to them).
+    active_failures: frozenset[FailureMode] = frozenset()
 
 
 class TrainingSim(MujocoRobot):
@@ -60,6 +63,7 @@ class TrainingSim(MujocoRobot):
             qacc_warmstart=d.qacc_warmstart.copy(),
             gripper_open=self._gripper_open,
             compliant=self._compliant,
+            active_failures=self.monitor.active_failures,
         )
 
     def restore(self, snap: SimSnapshot) -> None:
@@ -76,6 +80,7 @@ class TrainingSim(MujocoRobot):
         self.monitor.grasp.body, self.monitor.grasp.articulated = snap.grasp_body, snap.grasp_articulated
         self.monitor.ft.set_filter_state(snap.ft_filter)
         self.monitor.wrench = snap.wrench.copy()
+        self.monitor.active_failures = snap.active_failures
         d.qacc_warmstart[:] = snap.qacc_warmstart
         self._gripper_open = snap.gripper_open
         self._compliant = snap.compliant
