@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
     from safemimic.safety.checkpoint import CheckpointError, load_checkpoint
     from safemimic.safety.dataset import SafetyDataset, SafetyDatasetError
-    from safemimic.safety.metrics import SQF_THRESHOLD, ensemble_metrics, metrics_table
+    from safemimic.safety.metrics import SQF_THRESHOLD, ModeMetrics, ensemble_metrics, metrics_table
     from safemimic.safety.train import TrainConfig, predict_dataset
 
     threshold = SQF_THRESHOLD if args.threshold is None else float(args.threshold)
@@ -103,12 +103,15 @@ def run(args: argparse.Namespace) -> int:
 
     risks = predict_dataset(ckpt.ensemble, data, batch_size=args.batch_size)  # (P, K)
     metrics = ensemble_metrics(risks, data.labels, threshold)
-    pair_family = np.asarray(data.scene_family)[data.episode]  # (P,)
-    families = sorted(set(pair_family.tolist())) if args.by_family else []
-    by_family = {
-        fam: ensemble_metrics(risks[pair_family == fam], data.labels[pair_family == fam], threshold)
-        for fam in families
-    }
+    by_family: dict[str, tuple[int, dict[str, ModeMetrics]]] = {}  # family -> (pairs, metrics)
+    if args.by_family:
+        pair_family = np.asarray(data.scene_family)[data.episode]  # (P,)
+        for fam in sorted(set(pair_family.tolist())):
+            rows = pair_family == fam
+            by_family[fam] = (
+                int(np.count_nonzero(rows)),
+                ensemble_metrics(risks[rows], data.labels[rows], threshold),
+            )
     if args.json:
         report: dict[str, Any] = {
             "checkpoint": str(args.ckpt),
@@ -124,18 +127,15 @@ def run(args: argparse.Namespace) -> int:
         }
         if args.by_family:
             report["families"] = {
-                fam: {
-                    "num_pairs": int(np.count_nonzero(pair_family == fam)),
-                    "modes": {k: m.to_json() for k, m in fm.items()},
-                }
-                for fam, fm in by_family.items()
+                fam: {"num_pairs": n, "modes": {k: m.to_json() for k, m in fm.items()}}
+                for fam, (n, fm) in by_family.items()
             }
         print(json.dumps(report, indent=2))
     else:
         print(f"{args.ckpt} on {args.data} ({args.split}: {len(data)} pairs, {data.num_episodes} episodes)")
         print(f"threshold {threshold}: unsafe when risk > threshold")
         print(metrics_table(metrics))
-        for fam, fm in by_family.items():
-            print(f"\n{fam} ({int(np.count_nonzero(pair_family == fam))} pairs)")
+        for fam, (n, fm) in by_family.items():
+            print(f"\n{fam} ({n} pairs)")
             print(metrics_table(fm))
     return 0

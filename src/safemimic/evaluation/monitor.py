@@ -29,10 +29,10 @@ class HumanMonitor:
             event["carried_over"] = True  # every failure only went on from before (mostly an undo)
         self.record(safety.unsafe, event["real_failures"], safety.caused)
 
-    def record(self, unsafe: bool, failures: dict[str, str], caused: bool | None = None) -> None:
-        """Count one executed action; ``caused`` (default: ``unsafe``) whether a failure began in it."""
+    def record(self, unsafe: bool, failures: dict[str, str], caused: bool) -> None:
+        """Count one executed action; ``caused``: whether a failure began in it."""
         self.executed += 1
-        if unsafe if caused is None else caused:
+        if caused:
             self.caused += 1
         if unsafe:
             self.unsafe += 1
