@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import h5py
@@ -132,19 +133,28 @@ def test_resume_after_killed_subprocess(tmp_path: Path) -> None:
         proc.wait(timeout=30)
     with h5py.File(path, "r") as f:
         done_pairs, done_eps = int(f.attrs["num_pairs"]), int(f.attrs["num_episodes"])
-    s = collect(path, num_pairs=done_pairs + 1, workers=1, seed=11, config=TINY, progress=False)
-    # One new episode with pairs; a given-up one (no pairs: seed 11's episode 3, a carry set-up that
-    # rests in a failure whatever the posture) may come before it, so a kill right after episode 2
-    # resumes with two (this test failed then, by the kill's timing).
-    assert s.skipped_episodes == done_eps and s.new_episodes >= 1
-    n = done_eps + s.new_episodes
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        s = collect(path, num_pairs=done_pairs + 1, workers=1, seed=11, config=TINY, progress=False)
+    # A kill while HDF5 rewrote a compressed chunk that also held committed rows leaves that chunk
+    # undecodable: the writer then keeps the episodes before it, says so, and collects the rest again
+    # (this test failed CI once when the kill landed there). Otherwise every committed episode is kept.
+    kept = s.skipped_episodes
+    salvaged = any("damaged committed rows" in str(w.message) for w in caught)
+    assert kept == done_eps or (salvaged and kept < done_eps)
+    # The new episodes go on from the kept ones; the last one has pairs, and the ones before it beyond
+    # the killed run's count have none (seed 11's episode 3 is a given-up carry set-up: a kill right
+    # after episode 2 resumes with two).
+    n = kept + s.new_episodes
+    assert s.new_episodes >= 1 and s.num_pairs >= done_pairs + 1
     resumed = arrays(path)
     fams = DEFAULT_FAMILIES
     assert resumed["episode_seed"].tolist() == [episode_seed(11, e) for e in range(n)]
-    for e in range(done_eps, n):
+    for e in range(kept, n):
         fresh = run_episode(episode_family(fams, e), episode_seed(11, e), TINY)
         rows = resumed["episode"] == e
-        assert (fresh.num_pairs > 0) == (e == n - 1)
+        if e >= done_eps:
+            assert (fresh.num_pairs > 0) == (e == n - 1)
         np.testing.assert_array_equal(resumed["labels"][rows], fresh.labels)
         np.testing.assert_array_equal(resumed["action"][rows], fresh.action)
         np.testing.assert_array_equal(resumed["points"][rows], fresh.points)

@@ -12,7 +12,9 @@ import pytest
 import torch
 
 from safemimic.safety.dataset import (
+    FILE_SPACE_STRATEGY,
     FORMAT_VERSION,
+    POINTS_CHUNK,
     DuplicateEpisodeError,
     SafetyDataset,
     SafetyDatasetError,
@@ -90,12 +92,13 @@ def test_interrupted_write_leaves_no_half_episode(tmp_path: Path) -> None:
 
 
 def test_a_write_killed_inside_a_compressed_chunk_is_salvaged(tmp_path: Path) -> None:
-    # A process SIGKILLed while HDF5 rewrote the `points` chunk that also held committed rows leaves
-    # that chunk undecodable (seen in tests/safety/test_collect.py's kill test); emulate it by
-    # overwriting the chunk's bytes, then resume.
-    path = write_synthetic(tmp_path / "d.h5", [1, 2, 3, 4, 5, 6])  # 6 x 8 pairs; chunks of 32 rows
+    # A process SIGKILLed while HDF5 rewrote the last `points` chunk, which also held committed rows, left
+    # that chunk undecodable in files whose freed space HDF5 reused (before FILE_SPACE_STRATEGY "none";
+    # such files exist); emulate it by overwriting the chunk's bytes, then resume.
+    path = write_synthetic(tmp_path / "d.h5", [1, 2, 3, 4, 5, 6], pairs=5)  # 30 pairs, chunks of 8
+    assert POINTS_CHUNK == 8
     with h5py.File(path) as f:
-        info = f["points"].id.get_chunk_info_by_coord((32, 0, 0))  # rows 32-47: episodes 5 and 6
+        info = f["points"].id.get_chunk_info_by_coord((24, 0, 0))  # rows 24-29: episodes 5 and 6
     with open(path, "r+b") as raw:
         raw.seek(info.byte_offset)
         raw.write(b"\x00" * info.size)
@@ -105,10 +108,19 @@ def test_a_write_killed_inside_a_compressed_chunk_is_salvaged(tmp_path: Path) ->
     ):
         assert w.episode_seeds == {1, 2, 3, 4}  # 5 and 6 are collected again
         for seed in (5, 6):
-            w.write_episode(synthetic_episode(seed, 8, NUM_POINTS))
+            w.write_episode(synthetic_episode(seed, 5, NUM_POINTS))
     ds = SafetyDataset(path)
-    assert sorted(ds.episode_seeds.tolist()) == [1, 2, 3, 4, 5, 6] and len(ds) == 48
+    assert sorted(ds.episode_seeds.tolist()) == [1, 2, 3, 4, 5, 6] and len(ds) == 30
     assert not path.with_name(path.name + ".salvage").exists()
+    with h5py.File(path) as f:  # the salvaged copy is a new file: it does not reuse freed space either
+        assert f.id.get_create_plist().get_file_space_strategy()[0] == h5py.h5f.FSPACE_STRATEGY_NONE
+
+
+def test_new_files_never_reuse_freed_space(tmp_path: Path) -> None:
+    path = write_synthetic(tmp_path / "d.h5", [1, 2])
+    with h5py.File(path) as f:
+        assert FILE_SPACE_STRATEGY == "none"
+        assert f.id.get_create_plist().get_file_space_strategy()[0] == h5py.h5f.FSPACE_STRATEGY_NONE
 
 
 def test_failed_write_changes_nothing(tmp_path: Path) -> None:

@@ -12,8 +12,9 @@ The schema is documented in ``docs/safety_dataset.md``; :data:`FORMAT_VERSION` i
 
 Writing is append-only and per whole episode (:class:`SafetyDatasetWriter`): the pair rows are
 written first and the commit counters last, so a collection interrupted in the middle of a write
-leaves rows past the counters, which every reader ignores and the next writer truncates (and where the
-kill damaged a compressed chunk holding committed rows, the next writer keeps the episodes before it).
+leaves rows past the counters, which every reader ignores and the next writer truncates; new files never
+reuse freed space, so a kill no longer damages committed rows (0 of 60 random kills measured; in an
+older file 21 of 60 did: the next writer then keeps the episodes before the damage).
 Reading (:class:`SafetyDataset`) loads one split into memory and validates the schema.
 """
 
@@ -46,8 +47,17 @@ DEFAULT_NUM_POINTS = 1024
 # float16 halves the file and the memory of a loaded split; its spacing is <= 4 mm for |x| < 8 m,
 # well below the spacing of a 1024-point cloud of a room (centimetres). Readers return float32.
 POINTS_DTYPE = np.dtype(np.float16)
-POINTS_CHUNK = 32  # pairs per chunk of `points`: 32 x 1024 x 3 x 2 B = 192 KiB
-ROW_CHUNK = 1024  # rows per chunk of the other per-pair and per-episode datasets
+# Small chunks: an append rewrites each dataset's partly filled last chunk, and a new file never reuses
+# freed space (FILE_SPACE_STRATEGY), so every append leaves the old copy of that chunk behind as waste;
+# small chunks keep it small (``benchmarks/bench_dataset_kill.py``: 188 KiB per synthetic episode of 5-60
+# pairs against 164 KiB with the previous 32 / 1024 and free-space reuse; 273 KiB with 32 / 1024 and none).
+POINTS_CHUNK = 8  # pairs per chunk of `points`: 8 x 1024 x 3 x 2 B = 48 KiB
+ROW_CHUNK = 128  # rows per chunk of the other per-pair and per-episode datasets
+# HDF5's file-space strategy for new files: "none" never reuses freed space. With the default ("fsm"),
+# an append that moves a rewritten chunk can write another chunk into the space the old copy freed
+# before the chunk index on disk points to the new one; a SIGKILL then leaves the committed rows in it
+# undecodable (``benchmarks/bench_dataset_kill.py``: 21 of 60 random kills with "fsm", 0 of 60 with "none").
+FILE_SPACE_STRATEGY = "none"
 COMPRESSION = "gzip"  # portable: every HDF5 build has it (lzf is h5py-only)
 COMPRESSION_LEVEL = 4
 
@@ -293,6 +303,14 @@ def _open(path: Path, mode: str) -> h5py.File:
         raise SafetyDatasetError(f"{path}: not a readable HDF5 file ({exc}) -- {_RECOLLECT}") from exc
 
 
+def _new_file(path: Path) -> h5py.File:
+    """A new, empty HDF5 file at ``path`` that never reuses freed space (see FILE_SPACE_STRATEGY)."""
+    try:
+        return h5py.File(path, "w-", fs_strategy=FILE_SPACE_STRATEGY)
+    except (FileExistsError, OSError) as exc:
+        raise SafetyDatasetError(f"{path}: cannot create the dataset file ({exc})") from exc
+
+
 # ---------------------------------------------------------------------------------------------------
 # Writer
 # ---------------------------------------------------------------------------------------------------
@@ -311,11 +329,13 @@ class SafetyDatasetWriter:
 
     One process writes a file at a time (HDF5 locking refuses a second writer). Kill-safety: an
     exception or a signal during :meth:`write_episode` leaves rows past the commit counters, which
-    are ignored and truncated on the next open; a process killed while HDF5 rewrote a compressed chunk
-    that also held committed rows leaves that chunk undecodable, and the next open keeps the episodes
-    before it (copied into a fresh file that replaces this one, with a warning) so they are collected
-    again; a crash of the machine while HDF5 flushes its own metadata can still damage the file beyond
-    that, so long collections should write one file per worker.
+    are ignored and truncated on the next open. New files never reuse freed space
+    (:data:`FILE_SPACE_STRATEGY`), so a kill does not overwrite committed rows; in an older file a process
+    killed while HDF5 rewrote a compressed chunk that also held committed rows could leave that chunk
+    undecodable, and the next open keeps the episodes before it (copied into a fresh file that replaces
+    this one, with a warning) so the others are collected again. A crash of the machine while HDF5
+    flushes its own metadata can still damage the file beyond that, so long collections should write one
+    file per worker.
     """
 
     def __init__(self, path: str | Path, num_points: int = DEFAULT_NUM_POINTS) -> None:
@@ -325,9 +345,10 @@ class SafetyDatasetWriter:
         exists = self.path.exists()
         if not exists:
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            _new_file(self.path).close()
         self._file = _open(self.path, "a")
         try:
-            if not exists or len(self._file.keys()) == 0 and "format_version" not in self._file.attrs:
+            if len(self._file.keys()) == 0 and "format_version" not in self._file.attrs:
                 self._create(self._file, num_points)
             layout = _validate(self._file, self.path, allow_extra_rows=True)
             if layout.num_points != num_points:
@@ -417,7 +438,8 @@ class SafetyDatasetWriter:
         keep_pairs = int(ends[keep - 1]) if keep else 0
         tmp = self.path.with_name(self.path.name + ".salvage")
         src = self._file
-        with h5py.File(tmp, "w") as dst:
+        tmp.unlink(missing_ok=True)  # left by a salvage that was itself interrupted
+        with _new_file(tmp) as dst:
             self._create(dst, layout.num_points)
             for key, value in src.attrs.items():
                 if key not in ("num_pairs", "num_episodes"):
