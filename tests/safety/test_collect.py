@@ -136,9 +136,10 @@ def test_resume_after_killed_subprocess(tmp_path: Path) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         s = collect(path, num_pairs=done_pairs + 1, workers=1, seed=11, config=TINY, progress=False)
-    # A kill while HDF5 rewrote a compressed chunk that also held committed rows leaves that chunk
-    # undecodable: the writer then keeps the episodes before it, says so, and collects the rest again
-    # (this test failed CI once when the kill landed there). Otherwise every committed episode is kept.
+    # Every committed episode is kept. Tolerated (the test failed CI once on it, before the writer's files
+    # stopped reusing freed space; 0 of 60 random kills since, benchmarks/bench_dataset_kill.py): a kill
+    # that left a chunk holding committed rows undecodable, after which the writer keeps the episodes
+    # before it, says so, and collects the rest again.
     kept = s.skipped_episodes
     salvaged = any("damaged committed rows" in str(w.message) for w in caught)
     assert kept == done_eps or (salvaged and kept < done_eps)

@@ -95,10 +95,12 @@ def test_a_write_killed_inside_a_compressed_chunk_is_salvaged(tmp_path: Path) ->
     # A process SIGKILLed while HDF5 rewrote the last `points` chunk, which also held committed rows, left
     # that chunk undecodable in files whose freed space HDF5 reused (before FILE_SPACE_STRATEGY "none";
     # such files exist); emulate it by overwriting the chunk's bytes, then resume.
-    path = write_synthetic(tmp_path / "d.h5", [1, 2, 3, 4, 5, 6], pairs=5)  # 30 pairs, chunks of 8
-    assert POINTS_CHUNK == 8
+    pairs = POINTS_CHUNK // 2 + 1  # the last chunk holds the end of episode 5 and all of episode 6
+    path = write_synthetic(tmp_path / "d.h5", [1, 2, 3, 4, 5, 6], pairs=pairs)
+    last = (6 * pairs - 1) // POINTS_CHUNK * POINTS_CHUNK
+    assert 4 * pairs < last < 5 * pairs
     with h5py.File(path) as f:
-        info = f["points"].id.get_chunk_info_by_coord((24, 0, 0))  # rows 24-29: episodes 5 and 6
+        info = f["points"].id.get_chunk_info_by_coord((last, 0, 0))
     with open(path, "r+b") as raw:
         raw.seek(info.byte_offset)
         raw.write(b"\x00" * info.size)
@@ -108,18 +110,63 @@ def test_a_write_killed_inside_a_compressed_chunk_is_salvaged(tmp_path: Path) ->
     ):
         assert w.episode_seeds == {1, 2, 3, 4}  # 5 and 6 are collected again
         for seed in (5, 6):
-            w.write_episode(synthetic_episode(seed, 5, NUM_POINTS))
+            w.write_episode(synthetic_episode(seed, pairs, NUM_POINTS))
     ds = SafetyDataset(path)
-    assert sorted(ds.episode_seeds.tolist()) == [1, 2, 3, 4, 5, 6] and len(ds) == 30
+    assert sorted(ds.episode_seeds.tolist()) == [1, 2, 3, 4, 5, 6] and len(ds) == 6 * pairs
     assert not path.with_name(path.name + ".salvage").exists()
     with h5py.File(path) as f:  # the salvaged copy is a new file: it does not reuse freed space either
         assert f.id.get_create_plist().get_file_space_strategy()[0] == h5py.h5f.FSPACE_STRATEGY_NONE
 
 
-def test_new_files_never_reuse_freed_space(tmp_path: Path) -> None:
-    path = write_synthetic(tmp_path / "d.h5", [1, 2])
+def test_appends_never_write_a_chunk_where_another_chunk_was(tmp_path: Path) -> None:
+    """The kill-safety of FILE_SPACE_STRATEGY as a property of the file: over many appends of uneven
+    episodes (and a reopen), no chunk of any dataset is ever written into bytes that another chunk (or
+    an older copy of another chunk) occupied -- which is what a kill before HDF5 flushed its chunk index
+    turned into undecodable committed rows. A chunk rewritten in place at its own address, same size,
+    is one whole write and allowed."""
+    path = tmp_path / "d.h5"
+    seen: dict[tuple[str, int], set[tuple[int, int]]] = {}  # (dataset, chunk offset) -> (address, size)
+    rng = np.random.default_rng(0)
+    seed = 0
+    for _ in range(2):  # a second writer appends to the file the first one closed
+        with SafetyDatasetWriter(path, num_points=NUM_POINTS) as w:
+            for _ in range(20):
+                w.write_episode(synthetic_episode(seed, int(rng.integers(1, 40)), NUM_POINTS))
+                seed += 1
+                for name, ds in w._file.items():  # the writer's own handle (HDF5 allows one per process)
+                    for i in range(ds.id.get_num_chunks()):
+                        info = ds.id.get_chunk_info(i)
+                        seen.setdefault((name, int(info.chunk_offset[0])), set()).add(
+                            (int(info.byte_offset), int(info.size))
+                        )
+    extents = [(key, a, n) for key, spots in seen.items() for a, n in spots]
+    for i, (key, a, n) in enumerate(extents):
+        for other, b, m in extents[i + 1 :]:
+            if other != key:
+                assert a + n <= b or b + m <= a, f"{key} at {a}+{n} overlaps {other} at {b}+{m}"
     with h5py.File(path) as f:
         assert FILE_SPACE_STRATEGY == "none"
+        assert f.id.get_create_plist().get_file_space_strategy()[0] == h5py.h5f.FSPACE_STRATEGY_NONE
+
+
+def test_a_creation_stub_is_made_again_other_files_are_not_touched(tmp_path: Path) -> None:
+    full = write_synthetic(tmp_path / "full.h5", [1])
+    for name, content in (("empty.h5", b""), ("stub.h5", full.read_bytes()[:104])):
+        path = tmp_path / name
+        path.write_bytes(content)
+        with pytest.warns(UserWarning, match="stub"), SafetyDatasetWriter(path, num_points=NUM_POINTS) as w:
+            w.write_episode(synthetic_episode(2, 3, NUM_POINTS))
+        assert len(SafetyDataset(path)) == 3
+    text = tmp_path / "notes.h5"
+    text.write_text("not a dataset")
+    with pytest.raises(SafetyDatasetError, match="not a readable HDF5 file"):
+        SafetyDatasetWriter(text, num_points=NUM_POINTS)
+    assert text.read_text() == "not a dataset"  # loses nothing
+    other = tmp_path / "other.h5"
+    h5py.File(other, "w").close()  # an empty HDF5 file with HDF5's default strategy
+    with SafetyDatasetWriter(other, num_points=NUM_POINTS) as w:
+        w.write_episode(synthetic_episode(3, 2, NUM_POINTS))
+    with h5py.File(other) as f:
         assert f.id.get_create_plist().get_file_space_strategy()[0] == h5py.h5f.FSPACE_STRATEGY_NONE
 
 

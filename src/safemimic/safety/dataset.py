@@ -12,9 +12,9 @@ The schema is documented in ``docs/safety_dataset.md``; :data:`FORMAT_VERSION` i
 
 Writing is append-only and per whole episode (:class:`SafetyDatasetWriter`): the pair rows are
 written first and the commit counters last, so a collection interrupted in the middle of a write
-leaves rows past the counters, which every reader ignores and the next writer truncates; new files never
-reuse freed space, so a kill no longer damages committed rows (0 of 60 random kills measured; in an
-older file 21 of 60 did: the next writer then keeps the episodes before the damage).
+leaves rows past the counters, which every reader ignores and the next writer truncates; new files do not
+reuse freed space, so in practice a kill no longer damages committed rows (0 of 60 random kills measured;
+in an older file 21 of 60 did: the next writer then keeps the episodes before the damage).
 Reading (:class:`SafetyDataset`) loads one split into memory and validates the schema.
 """
 
@@ -53,7 +53,9 @@ POINTS_DTYPE = np.dtype(np.float16)
 # pairs against 164 KiB with the previous 32 / 1024 and free-space reuse; 273 KiB with 32 / 1024 and none).
 POINTS_CHUNK = 8  # pairs per chunk of `points`: 8 x 1024 x 3 x 2 B = 48 KiB
 ROW_CHUNK = 128  # rows per chunk of the other per-pair and per-episode datasets
-# HDF5's file-space strategy for new files: "none" never reuses freed space. With the default ("fsm"),
+# HDF5's file-space strategy for new files: "none" tracks no freed space, so it is not reused (HDF5 may
+# still take back a freed block at the very end of the file; the writer's appends never showed it, see
+# tests/safety/test_dataset.py). Such files need HDF5 >= 1.10 to read. With the default ("fsm"),
 # an append that moves a rewritten chunk can write another chunk into the space the old copy freed
 # before the chunk index on disk points to the new one; a SIGKILL then leaves the committed rows in it
 # undecodable (``benchmarks/bench_dataset_kill.py``: 21 of 60 random kills with "fsm", 0 of 60 with "none").
@@ -303,12 +305,36 @@ def _open(path: Path, mode: str) -> h5py.File:
         raise SafetyDatasetError(f"{path}: not a readable HDF5 file ({exc}) -- {_RECOLLECT}") from exc
 
 
+_FSPACE_NONE = h5py.h5f.FSPACE_STRATEGY_NONE
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+_STUB_BYTES = 4096  # a file this small holds no episode: an empty dataset's schema alone is larger
+
+
 def _new_file(path: Path) -> h5py.File:
     """A new, empty HDF5 file at ``path`` that never reuses freed space (see FILE_SPACE_STRATEGY)."""
     try:
         return h5py.File(path, "w-", fs_strategy=FILE_SPACE_STRATEGY)
-    except (FileExistsError, OSError) as exc:
+    except OSError as exc:
         raise SafetyDatasetError(f"{path}: cannot create the dataset file ({exc})") from exc
+
+
+def _interrupted_creation(path: Path) -> bool:
+    """Whether ``path`` is what a kill during :func:`_new_file` leaves: empty, or an HDF5 signature and
+    under ``_STUB_BYTES`` that HDF5 cannot open. Anything else (another format, a readable file) is not
+    touched."""
+    size = path.stat().st_size
+    if size == 0:
+        return True
+    if size >= _STUB_BYTES:
+        return False
+    with open(path, "rb") as raw:
+        if raw.read(len(_HDF5_SIGNATURE)) != _HDF5_SIGNATURE:
+            return False
+    try:
+        h5py.File(path, "r").close()
+    except OSError:
+        return True
+    return False
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -329,8 +355,9 @@ class SafetyDatasetWriter:
 
     One process writes a file at a time (HDF5 locking refuses a second writer). Kill-safety: an
     exception or a signal during :meth:`write_episode` leaves rows past the commit counters, which
-    are ignored and truncated on the next open. New files never reuse freed space
-    (:data:`FILE_SPACE_STRATEGY`), so a kill does not overwrite committed rows; in an older file a process
+    are ignored and truncated on the next open. New files do not reuse freed space
+    (:data:`FILE_SPACE_STRATEGY`), so in practice a kill does not damage committed rows (a chunk is
+    rewritten in place only as one whole write); in an older file a process
     killed while HDF5 rewrote a compressed chunk that also held committed rows could leave that chunk
     undecodable, and the next open keeps the episodes before it (copied into a fresh file that replaces
     this one, with a warning) so the others are collected again. A crash of the machine while HDF5
@@ -342,13 +369,26 @@ class SafetyDatasetWriter:
         self.path = Path(path)
         if num_points < 1:
             raise SafetyDatasetError(f"num_points must be >= 1, got {num_points}")
-        exists = self.path.exists()
-        if not exists:
+        if not self.path.exists():
             self.path.parent.mkdir(parents=True, exist_ok=True)
+            _new_file(self.path).close()
+        elif _interrupted_creation(self.path):
+            warnings.warn(
+                f"{self.path}: an unreadable {self.path.stat().st_size}-byte HDF5 stub (a collection killed "
+                "while creating the file, before any episode) was replaced by a new file",
+                stacklevel=2,
+            )
+            self.path.unlink()
             _new_file(self.path).close()
         self._file = _open(self.path, "a")
         try:
             if len(self._file.keys()) == 0 and "format_version" not in self._file.attrs:
+                if self._file.id.get_create_plist().get_file_space_strategy()[0] != _FSPACE_NONE:
+                    # an empty file made elsewhere: made again, so that it never reuses freed space
+                    self._file.close()
+                    self.path.unlink()
+                    _new_file(self.path).close()
+                    self._file = _open(self.path, "a")
                 self._create(self._file, num_points)
             layout = _validate(self._file, self.path, allow_extra_rows=True)
             if layout.num_points != num_points:
