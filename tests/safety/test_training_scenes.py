@@ -244,3 +244,52 @@ def test_an_empty_hand_carry_episode_drives_with_the_open_hand_in_its_posture() 
         assert scene.goal_reached(sim.model, sim.data, -1)
     assert drove >= 2
     assert CarryConfig().empty_hand == 0.3
+
+
+def test_a_flap_turns_down_about_its_bottom_edge_stays_shut_untouched_and_opens() -> None:
+    """The articulated family's bottom-hinged flap: a horizontal bar near its top edge; left alone it stays
+    shut; turned by theta its handle keeps its distance to the hinge axis, comes towards the robot and goes
+    down by r (cos phi - cos(phi + theta)) (phi: the handle's angle from vertical at the hinge); the
+    scripted planner opens one."""
+    import mujoco
+
+    from safemimic.safety import collect as C
+    from safemimic.safety.training_scenes.articulated import FLAP, ArticulatedConfig, ArticulatedScene
+
+    for seed in range(3):
+        scene = ArticulatedScene(ArticulatedConfig(kinds=(FLAP,), close_probability=0.0))
+        sim = TrainingSim(scene, seed=seed)
+        sim.reset(seed)
+        m, d = sim.model, sim.data
+        assert scene.params["kind"] == FLAP and scene.params["hinge_side"] == "bottom"
+        qa, jid, hid = m.joint("part_joint").qposadr[0], m.joint("part_joint").id, m.geom("handle").id
+        if scene.params["handle_shape"] != "knob":  # a bar: horizontal
+            assert abs(float(d.geom_xmat[hid].reshape(3, 3)[2, 2])) < 1e-6
+        for _ in range(500):
+            mujoco.mj_step(m, d)
+        assert abs(float(d.qpos[qa])) < 1e-3  # shut: its weight rests behind the hinge
+        d.qpos[qa] = 0.0
+        mujoco.mj_kinematics(m, d)
+        anchor, axis = d.xanchor[jid].copy(), d.xaxis[jid].copy()
+        assert abs(float(axis[2])) < 1e-9  # the hinge is horizontal
+        h0 = d.geom_xpos[hid].copy()
+        rel0 = h0 - anchor
+        perp = rel0 - axis * (rel0 @ axis)  # (3,) the handle's offset across the hinge axis
+        r = float(np.linalg.norm(perp))
+        phi = float(np.arctan2(np.hypot(perp[0], perp[1]), perp[2]))
+        theta = 0.6
+        d.qpos[qa] = theta
+        mujoco.mj_kinematics(m, d)
+        h1 = d.geom_xpos[hid].copy()
+        rel1 = h1 - anchor
+        assert float(np.linalg.norm(rel1 - axis * (rel1 @ axis))) == pytest.approx(r, abs=1e-9)
+        assert float(h0[2] - h1[2]) == pytest.approx(r * (np.cos(phi) - np.cos(phi + theta)), abs=1e-6)
+        assert np.hypot(*h1[:2]) < np.hypot(*h0[:2])  # towards the robot (base at the origin)
+    # Collected with the default settings: seed 1002's flap is opened (its goal reached).
+    C_make = C.make_scene
+    try:
+        C.make_scene = lambda fam: ArticulatedScene(ArticulatedConfig(kinds=(FLAP,)))  # type: ignore[assignment]
+        ep = C.run_episode("articulated", 1002)
+    finally:
+        C.make_scene = C_make  # type: ignore[assignment]
+    assert ep.scene_params["kind"] == FLAP and ep.goal_reached and ep.num_pairs > 0

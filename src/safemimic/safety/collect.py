@@ -60,8 +60,9 @@ DEFAULT_PAIRS = 43_200  # paper, Fig. "Simulation training domains": 43200 state
 # whose start rests in a failure is given up (2026-12-13; before, a quarter of the carry set-ups and
 # 5 of 40 navigation starts had a gripper or the object in the furniture). 5: a share of the carry
 # episodes (``CarryConfig.empty_hand``, 0.3) drives with the hand empty in the sampled posture
-# (2026-12-13, twelfth session).
-COLLECTOR_REVISION = 5
+# (2026-12-13, twelfth session). 6: the articulated family has bottom-hinged flaps (an oven's door) beside
+# drawers and side-hinged doors (thirteenth session).
+COLLECTOR_REVISION = 6
 DEFAULT_FAMILIES: tuple[str, ...] = tuple(FAMILIES)
 
 

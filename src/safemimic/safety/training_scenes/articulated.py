@@ -6,7 +6,10 @@ moving part is a child body of the carcass, so MuJoCo filters their mutual conta
 the part never jams in its frame. Opening is the positive direction of the part's joint in both kinds:
 
 * drawer: slide joint along +x_C, range [0, travel];
-* door: vertical hinge at the left or right edge (as seen from the robot), range [0, max angle].
+* door: vertical hinge at the left or right edge (as seen from the robot), range [0, max angle];
+* flap: horizontal hinge along the bottom outer edge (an oven's drop-down door), opening down towards the
+  robot, range [0, max angle]; past a few degrees its weight pulls it open onto its stop (a bar handle is
+  always horizontal on it, near the top edge).
 
 The cabinet is placed so that the handle lands at a random point in front of the right arm, with a
 random yaw of the cabinet about z (so the pull axis varies in the base frame).
@@ -30,7 +33,7 @@ from safemimic.safety.training_scenes.common import (
 )
 from safemimic.world.scenes.scene import ArticulatedPart, SceneInfo
 
-DRAWER, DOOR = "drawer", "door"
+DRAWER, DOOR, FLAP = "drawer", "door", "flap"
 HANDLE_SHAPES = ("bar_vertical", "bar_horizontal", "knob")
 
 
@@ -42,7 +45,10 @@ class ArticulatedConfig:
     OmniGibson; these ranges are ours, chosen to cover kitchen-like drawers and doors within reach.
     """
 
-    kinds: tuple[str, ...] = (DRAWER, DOOR)
+    # Flaps are ours (2026-12-13, thirteenth session): no training scene had a horizontal hinge, and on
+    # load_oven's bottom-hinged door the shipped networks scored grasp loss and object drop a flat 0.5
+    # and F/T 0.5-0.8 on every pull while nothing failed (SafeMimic, seed 102: the opening given up).
+    kinds: tuple[str, ...] = (DRAWER, DOOR, FLAP)
     hinge_sides: tuple[str, ...] = ("left", "right")  # as seen from the robot
     handle_shapes: tuple[str, ...] = HANDLE_SHAPES
     width: Range = (0.3, 0.6)  # m, front of the moving part along y_C
@@ -60,6 +66,7 @@ class ArticulatedConfig:
     handle_edge_offset: Range = (0.05, 0.09)  # m, door handle from the free edge
     drawer_travel: Range = (0.6, 0.85)  # fraction of the depth
     door_range: Range = (1.4, 1.9)  # rad
+    flap_range: Range = (1.2, 1.57)  # rad: down to level (an oven door's stop) or a little above
     joint_damping: Range = (0.5, 10.0)  # N s/m (drawer) or N m s/rad (door)
     joint_frictionloss: Range = (0.0, 4.0)  # N or N m
     part_mass: Range = (0.5, 4.0)  # kg
@@ -83,6 +90,17 @@ class ArticulatedLayout:
     goal_fraction: float  # open: joint >= this fraction of open_limit; close: joint <= it
     direction: str = "open"  # "open" (starts closed) or "close" (starts at start_fraction, pushed shut)
     start_fraction: float = 0.0
+
+
+def pitch_matrix(angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` rad about +y."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def pitch_quat(angle: float) -> list[float]:
+    """wxyz quaternion of :func:`pitch_matrix`."""
+    return [float(np.cos(angle / 2)), 0.0, float(np.sin(angle / 2)), 0.0]
 
 
 class ArticulatedScene(TrainingScene):
@@ -109,17 +127,27 @@ class ArticulatedScene(TrainingScene):
         mass, friction = uniform(rng, c.part_mass), uniform(rng, c.friction)
         closing = bool(rng.random() < c.close_probability)
         start_frac = uniform(rng, c.close_start) if closing else 0.0
-        limit = uniform(rng, c.door_range) if kind == DOOR else uniform(rng, c.drawer_travel) * depth
+        if kind == DOOR:
+            limit = uniform(rng, c.door_range)
+        elif kind == FLAP:
+            limit = uniform(rng, c.flap_range)
+            shape = "bar_horizontal" if shape == "bar_vertical" else shape
+        else:
+            limit = uniform(rng, c.drawer_travel) * depth
         q0 = start_frac * limit  # start position of the part's joint
 
-        # Handle centre in C. Door: near the free edge; drawer: anywhere across the front.
+        # Handle centre in C. Door: near the free edge; flap: near the top edge; drawer: anywhere across
+        # the front.
         if kind == DOOR:
             off = uniform(rng, c.handle_edge_offset)
             yh = (w / 2 - off) if side == "left" else (-w / 2 + off)
         else:
             yh = uniform(rng, (-0.25 * w, 0.25 * w))
-        z_room = 0.5 * h - 0.06 - (length / 2 if shape == "bar_vertical" else 0.03)
-        zh = uniform(rng, (-max(z_room, 0.0), max(z_room, 0.0)))
+        if kind == FLAP:
+            zh = h / 2 - uniform(rng, c.handle_edge_offset)
+        else:
+            z_room = 0.5 * h - 0.06 - (length / 2 if shape == "bar_vertical" else 0.03)
+            zh = uniform(rng, (-max(z_room, 0.0), max(z_room, 0.0)))
         zc = float(target[2] - zh)  # height of the part centre above the floor
         if zc - h / 2 < 0.05:  # keep the part above the floor: shrink it (rare with the defaults)
             h = max(0.15, 2 * (zc - 0.05))
@@ -131,6 +159,9 @@ class ArticulatedScene(TrainingScene):
             hinge_sign = -1.0 if side == "left" else 1.0  # the hinge axis is hinge_sign * z_C
             hinge = np.array([0.0, y_hinge, 0.0])
             handle_start = hinge + yaw_matrix(hinge_sign * q0) @ (handle_c - hinge)
+        elif kind == FLAP:
+            hinge = np.array([t, 0.0, -h / 2])  # the panel's outer bottom edge
+            handle_start = hinge + pitch_matrix(q0) @ (handle_c - hinge)
         else:
             handle_start = handle_c + np.array([q0, 0.0, 0.0])
 
@@ -188,6 +219,21 @@ class ArticulatedScene(TrainingScene):
             part = cab.add_body(name="part", pos=body_pos.tolist(), quat=yaw_quat(hinge_sign * q0))
             axis = [0.0, 0.0, -1.0] if side == "left" else [0.0, 0.0, 1.0]
             j = part.add_joint(name="part_joint", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, pos=[0, 0, 0])
+            add_box(
+                part,
+                "part_panel",
+                np.array([t / 2, 0, 0]) - body_pos,
+                [t / 2, w / 2, h / 2],
+                friction=friction,
+                mass=mass,
+                rgba=front,
+            )
+        elif kind == FLAP:
+            # Built at q0 about +y_C through the outer bottom edge: the top edge turns out towards the robot.
+            body_pos = np.array([t, 0.0, -h / 2])
+            part = cab.add_body(name="part", pos=body_pos.tolist(), quat=pitch_quat(q0))
+            hinge_type = mujoco.mjtJoint.mjJNT_HINGE
+            j = part.add_joint(name="part_joint", type=hinge_type, axis=[0, 1, 0], pos=[0, 0, 0])
             add_box(
                 part,
                 "part_panel",
@@ -262,7 +308,7 @@ class ArticulatedScene(TrainingScene):
         )
         self.params.update(
             kind=kind,
-            hinge_side=side if kind == DOOR else "none",
+            hinge_side=side if kind == DOOR else ("bottom" if kind == FLAP else "none"),
             handle_shape=shape,
             width=w,
             height=h,
