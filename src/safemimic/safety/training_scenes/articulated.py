@@ -212,28 +212,19 @@ class ArticulatedScene(TrainingScene):
 
         # Moving part: a child body of the carcass.
         front = (0.75, 0.72, 0.65, 1.0)
-        if kind == DOOR:
-            y_hinge = -w / 2 if side == "left" else w / 2
-            body_pos = np.array([0.0, y_hinge, 0.0])
+        if kind in (DOOR, FLAP):
             # Built at q0 (MuJoCo's ``ref``: the joint value of the built pose), so that q = 0 is shut.
-            part = cab.add_body(name="part", pos=body_pos.tolist(), quat=yaw_quat(hinge_sign * q0))
-            axis = [0.0, 0.0, -1.0] if side == "left" else [0.0, 0.0, 1.0]
+            if kind == DOOR:  # about the vertical edge
+                y_hinge = -w / 2 if side == "left" else w / 2
+                body_pos = np.array([0.0, y_hinge, 0.0])
+                quat = yaw_quat(hinge_sign * q0)
+                axis = [0.0, 0.0, -1.0] if side == "left" else [0.0, 0.0, 1.0]
+            else:  # about +y_C through the outer bottom edge: the top edge turns out towards the robot
+                body_pos = np.array([t, 0.0, -h / 2])
+                quat = pitch_quat(q0)
+                axis = [0.0, 1.0, 0.0]
+            part = cab.add_body(name="part", pos=body_pos.tolist(), quat=quat)
             j = part.add_joint(name="part_joint", type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis, pos=[0, 0, 0])
-            add_box(
-                part,
-                "part_panel",
-                np.array([t / 2, 0, 0]) - body_pos,
-                [t / 2, w / 2, h / 2],
-                friction=friction,
-                mass=mass,
-                rgba=front,
-            )
-        elif kind == FLAP:
-            # Built at q0 about +y_C through the outer bottom edge: the top edge turns out towards the robot.
-            body_pos = np.array([t, 0.0, -h / 2])
-            part = cab.add_body(name="part", pos=body_pos.tolist(), quat=pitch_quat(q0))
-            hinge_type = mujoco.mjtJoint.mjJNT_HINGE
-            j = part.add_joint(name="part_joint", type=hinge_type, axis=[0, 1, 0], pos=[0, 0, 0])
             add_box(
                 part,
                 "part_panel",
