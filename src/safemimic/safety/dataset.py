@@ -311,7 +311,7 @@ _STUB_BYTES = 4096  # a file this small holds no episode: an empty dataset's sch
 
 
 def _new_file(path: Path) -> h5py.File:
-    """A new, empty HDF5 file at ``path`` that never reuses freed space (see FILE_SPACE_STRATEGY)."""
+    """A new, empty HDF5 file at ``path`` that does not reuse freed space (see FILE_SPACE_STRATEGY)."""
     try:
         return h5py.File(path, "w-", fs_strategy=FILE_SPACE_STRATEGY)
     except OSError as exc:
@@ -383,8 +383,10 @@ class SafetyDatasetWriter:
         self._file = _open(self.path, "a")
         try:
             if len(self._file.keys()) == 0 and "format_version" not in self._file.attrs:
-                if self._file.id.get_create_plist().get_file_space_strategy()[0] != _FSPACE_NONE:
-                    # an empty file made elsewhere: made again, so that it never reuses freed space
+                strategy = self._file.id.get_create_plist().get_file_space_strategy()[0]
+                if strategy != _FSPACE_NONE and len(self._file.attrs) == 0:
+                    # an empty file made elsewhere (nothing in it to lose): made again, so that it does
+                    # not reuse freed space
                     self._file.close()
                     self.path.unlink()
                     _new_file(self.path).close()
