@@ -24,3 +24,25 @@ def test_info_json(capsys) -> None:  # type: ignore[no-untyped-def]
     assert names["arm_right_4_joint"]["range"] == [-0.392699, 2.35619]
     assert len(info["failure_modes"]) == 6
     assert info["sensors"]["head_camera"]["fov_deg"] == [60.0, 49.5]
+
+
+def test_collect_refuses_a_file_it_cannot_append_to_and_says_what_to_do(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    notes = tmp_path / "notes.txt"
+    notes.write_text("mine")
+    argv = ["collect", "--out", str(notes), "--pairs", "1", "--workers", "1", "--families", "articulated"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "not a readable HDF5 file" in err and "give another --out path" in err and "--data" not in err
+    assert notes.read_text() == "mine"
+
+
+def test_warnings_print_as_one_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import warnings
+
+    from safemimic.cli.main import _plain_warnings
+
+    before = warnings.showwarning
+    with _plain_warnings("collect"):
+        warnings.warn("an interrupted write was dropped", stacklevel=1)
+    assert warnings.showwarning is before
+    assert capsys.readouterr().err == "safemimic collect: warning: an interrupted write was dropped\n"

@@ -164,7 +164,10 @@ def test_a_creation_stub_is_made_again_other_files_are_not_touched(tmp_path: Pat
     assert text.read_text() == "not a dataset"  # loses nothing
     other = tmp_path / "other.h5"
     h5py.File(other, "w").close()  # an empty HDF5 file with HDF5's default strategy
-    with SafetyDatasetWriter(other, num_points=NUM_POINTS) as w:
+    with (
+        pytest.warns(UserWarning, match="empty HDF5 file"),
+        SafetyDatasetWriter(other, num_points=NUM_POINTS) as w,
+    ):
         w.write_episode(synthetic_episode(3, 2, NUM_POINTS))
     with h5py.File(other) as f:
         assert f.id.get_create_plist().get_file_space_strategy()[0] == h5py.h5f.FSPACE_STRATEGY_NONE

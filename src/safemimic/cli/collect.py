@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--pairs",
         type=int,
         default=DEFAULT_PAIRS,
-        help=f"target number of pairs in the file (default {DEFAULT_PAIRS}, the paper's count)",
+        help=f"target number of pairs in the file (default {DEFAULT_PAIRS}, the paper's count); episodes are "
+        "written whole, so the file ends with this many or a few more",
     )
     parser.add_argument("--workers", type=int, default=2, help="1: in-process; >= 2: local Ray (default 2)")
     parser.add_argument("--seed", type=int, default=0, help="collection seed (default 0)")

@@ -8,9 +8,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from typing import TextIO
 
 # verb -> (module, one-line help). The order is the pipeline's order.
 VERBS: dict[str, tuple[str, str]] = {
@@ -66,7 +69,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = argparse.ArgumentParser(prog=f"safemimic {verb}", description=getattr(module, "HELP", help_))
     module.add_arguments(sub)
     args = sub.parse_args(rest)
-    return int(module.run(args))
+    with _plain_warnings(verb):
+        return int(module.run(args))
+
+
+@contextlib.contextmanager
+def _plain_warnings(verb: str) -> Iterator[None]:
+    """Warnings printed as ``safemimic VERB: warning: MESSAGE`` (a user reads the message, not our source
+    line), restored afterwards."""
+
+    def show(
+        message: Warning | str,
+        category: type[Warning],
+        filename: str,
+        lineno: int,
+        file: TextIO | None = None,
+        line: str | None = None,
+    ) -> None:
+        print(f"safemimic {verb}: warning: {message}", file=file or sys.stderr)
+
+    old = warnings.showwarning
+    warnings.showwarning = show
+    try:
+        yield
+    finally:
+        warnings.showwarning = old
 
 
 if __name__ == "__main__":

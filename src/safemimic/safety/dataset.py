@@ -100,6 +100,10 @@ _FIELD_MEANING = {
     "episode_length": "number of pairs of each episode",
 }
 _RECOLLECT = "recollect it with `safemimic collect`, or point --data at a safety dataset"
+# what a writer says of a file it cannot append to (the user is running the collector already)
+_NOT_APPENDABLE = (
+    "the collector appends only to a safety dataset: give another --out path, or move this file away"
+)
 
 
 class SafetyDatasetError(ValueError):
@@ -296,13 +300,13 @@ def _validate(f: h5py.File, path: Path, allow_extra_rows: bool) -> _Layout:
     return _Layout(num_points=num_points, num_pairs=num_pairs, num_episodes=num_episodes)
 
 
-def _open(path: Path, mode: str) -> h5py.File:
+def _open(path: Path, mode: str, advice: str = _RECOLLECT) -> h5py.File:
     try:
         return h5py.File(path, mode)
     except FileNotFoundError as exc:
-        raise SafetyDatasetError(f"{path}: no such file -- {_RECOLLECT}") from exc
+        raise SafetyDatasetError(f"{path}: no such file -- {advice}") from exc
     except OSError as exc:
-        raise SafetyDatasetError(f"{path}: not a readable HDF5 file ({exc}) -- {_RECOLLECT}") from exc
+        raise SafetyDatasetError(f"{path}: not a readable HDF5 file ({exc}) -- {advice}") from exc
 
 
 _FSPACE_NONE = h5py.h5f.FSPACE_STRATEGY_NONE
@@ -380,13 +384,18 @@ class SafetyDatasetWriter:
             )
             self.path.unlink()
             _new_file(self.path).close()
-        self._file = _open(self.path, "a")
+        self._file = _open(self.path, "a", _NOT_APPENDABLE)
         try:
             if len(self._file.keys()) == 0 and "format_version" not in self._file.attrs:
                 strategy = self._file.id.get_create_plist().get_file_space_strategy()[0]
                 if strategy != _FSPACE_NONE and len(self._file.attrs) == 0:
                     # an empty file made elsewhere (nothing in it to lose): made again, so that it does
                     # not reuse freed space
+                    warnings.warn(
+                        f"{self.path}: an empty HDF5 file was replaced by a new one (its layout reused freed "
+                        "space, which a killed write can turn into damaged rows)",
+                        stacklevel=2,
+                    )
                     self._file.close()
                     self.path.unlink()
                     _new_file(self.path).close()
