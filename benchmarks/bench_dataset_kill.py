@@ -12,6 +12,8 @@ chunks of 32 clouds / 1024 rows). Prints ``kills``, ``damaged_kills``, ``lost_ep
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
 import random
 import signal
 import subprocess
@@ -33,11 +35,16 @@ if sys.argv[2] == "legacy":
 from safemimic.safety.synthetic import synthetic_episode
 rng = random.Random(int(sys.argv[3]))
 with d.SafetyDatasetWriter(sys.argv[1], num_points=1024) as w:
-    seed = 0
-    while True:
+    for seed in range(2000):  # bounded: the parent kills it within seconds
         w.write_episode(synthetic_episode(seed, rng.randint(5, 60), 1024))
-        seed += 1
 """
+
+
+def _die_with_parent() -> None:
+    """In the child (Linux): SIGKILL when the benchmark dies, so no writer outlives it (an orphaned loop
+    once filled 45 GB of /tmp)."""
+    with contextlib.suppress(OSError):  # not glibc: the child is still bounded to 2,000 episodes
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
 
 
 def main() -> None:
@@ -53,7 +60,8 @@ def main() -> None:
         for i in range(args.kills):
             path = Path(tmp) / f"k{i}.h5"
             mode = "legacy" if args.legacy else "current"
-            proc = subprocess.Popen([sys.executable, "-c", CHILD, str(path), mode, str(args.seed + i)])
+            cmd = [sys.executable, "-c", CHILD, str(path), mode, str(args.seed + i)]
+            proc = subprocess.Popen(cmd, preexec_fn=_die_with_parent)
             try:
                 deadline = time.time() + 60
                 while time.time() < deadline and not path.exists():  # the writer locks it: no peeking
