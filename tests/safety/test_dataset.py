@@ -82,7 +82,7 @@ def test_interrupted_write_leaves_no_half_episode(tmp_path: Path) -> None:
     ds = SafetyDataset(path)  # readers trust the commit counters
     assert len(ds) == 8 and ds.num_episodes == 1
     with (
-        pytest.warns(UserWarning, match="interrupted"),
+        pytest.warns(UserWarning, match="an episode whose write was interrupted"),
         SafetyDatasetWriter(path, num_points=NUM_POINTS) as w,
     ):
         assert w.episode_seeds == {1}
@@ -151,10 +151,14 @@ def test_appends_never_write_a_chunk_where_another_chunk_was(tmp_path: Path) -> 
 
 def test_a_creation_stub_is_made_again_other_files_are_not_touched(tmp_path: Path) -> None:
     full = write_synthetic(tmp_path / "full.h5", [1])
-    for name, content in (("empty.h5", b""), ("stub.h5", full.read_bytes()[:104])):
+    cases = (
+        ("empty.h5", b"", "an empty file was replaced"),
+        ("stub.h5", full.read_bytes()[:104], "an unreadable 104-byte HDF5 stub"),
+    )
+    for name, content, said in cases:  # (tmp_path holds this test's name: match the message's words)
         path = tmp_path / name
         path.write_bytes(content)
-        with pytest.warns(UserWarning, match="stub"), SafetyDatasetWriter(path, num_points=NUM_POINTS) as w:
+        with pytest.warns(UserWarning, match=said), SafetyDatasetWriter(path, num_points=NUM_POINTS) as w:
             w.write_episode(synthetic_episode(2, 3, NUM_POINTS))
         assert len(SafetyDataset(path)) == 3
     text = tmp_path / "notes.h5"
@@ -165,7 +169,7 @@ def test_a_creation_stub_is_made_again_other_files_are_not_touched(tmp_path: Pat
     other = tmp_path / "other.h5"
     h5py.File(other, "w").close()  # an empty HDF5 file with HDF5's default strategy
     with (
-        pytest.warns(UserWarning, match="empty HDF5 file"),
+        pytest.warns(UserWarning, match="an empty HDF5 file whose layout reused freed space"),
         SafetyDatasetWriter(other, num_points=NUM_POINTS) as w,
     ):
         w.write_episode(synthetic_episode(3, 2, NUM_POINTS))

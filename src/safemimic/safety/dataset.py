@@ -322,23 +322,34 @@ def _new_file(path: Path) -> h5py.File:
         raise SafetyDatasetError(f"{path}: cannot create the dataset file ({exc})") from exc
 
 
-def _interrupted_creation(path: Path) -> bool:
-    """Whether ``path`` is what a kill during :func:`_new_file` leaves: empty, or an HDF5 signature and
-    under ``_STUB_BYTES`` that HDF5 cannot open. Anything else (another format, a readable file) is not
-    touched."""
+def _replaceable(path: Path) -> str | None:
+    """Why the existing file ``path`` holds nothing to lose and is made again by :func:`_new_file`, or
+    None: it is empty; an HDF5 signature under ``_STUB_BYTES`` that HDF5 cannot open (what a kill during
+    :func:`_new_file` leaves); or an HDF5 file with no object and no attribute whose layout reuses freed
+    space (made elsewhere). Anything else (another format, a file with content) is not touched."""
     size = path.stat().st_size
     if size == 0:
-        return True
-    if size >= _STUB_BYTES:
-        return False
+        return "an empty file"
     with open(path, "rb") as raw:
         if raw.read(len(_HDF5_SIGNATURE)) != _HDF5_SIGNATURE:
-            return False
+            return None
     try:
-        h5py.File(path, "r").close()
+        f = h5py.File(path, "r")
     except OSError:
-        return True
-    return False
+        if size < _STUB_BYTES:
+            return (
+                f"an unreadable {size}-byte HDF5 stub (a collection killed while creating the file, before "
+                "any episode)"
+            )
+        return None
+    with f:
+        strategy = f.id.get_create_plist().get_file_space_strategy()[0]
+        if len(f.keys()) == 0 and len(f.attrs) == 0 and strategy != _FSPACE_NONE:
+            return (
+                "an empty HDF5 file whose layout reused freed space (which a killed write can turn into "
+                "damaged rows)"
+            )
+    return None
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -376,30 +387,13 @@ class SafetyDatasetWriter:
         if not self.path.exists():
             self.path.parent.mkdir(parents=True, exist_ok=True)
             _new_file(self.path).close()
-        elif _interrupted_creation(self.path):
-            warnings.warn(
-                f"{self.path}: an unreadable {self.path.stat().st_size}-byte HDF5 stub (a collection killed "
-                "while creating the file, before any episode) was replaced by a new file",
-                stacklevel=2,
-            )
+        elif (why := _replaceable(self.path)) is not None:
+            warnings.warn(f"{self.path}: {why} was replaced by a new file", stacklevel=2)
             self.path.unlink()
             _new_file(self.path).close()
         self._file = _open(self.path, "a", _NOT_APPENDABLE)
         try:
             if len(self._file.keys()) == 0 and "format_version" not in self._file.attrs:
-                strategy = self._file.id.get_create_plist().get_file_space_strategy()[0]
-                if strategy != _FSPACE_NONE and len(self._file.attrs) == 0:
-                    # an empty file made elsewhere (nothing in it to lose): made again, so that it does
-                    # not reuse freed space
-                    warnings.warn(
-                        f"{self.path}: an empty HDF5 file was replaced by a new one (its layout reused freed "
-                        "space, which a killed write can turn into damaged rows)",
-                        stacklevel=2,
-                    )
-                    self._file.close()
-                    self.path.unlink()
-                    _new_file(self.path).close()
-                    self._file = _open(self.path, "a")
                 self._create(self._file, num_points)
             layout = _validate(self._file, self.path, allow_extra_rows=True)
             if layout.num_points != num_points:
