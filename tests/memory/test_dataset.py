@@ -15,7 +15,11 @@ from safemimic.memory.dataset import (
     segment_text,
     segment_texts,
 )
-from safemimic.memory.experiment import exploration_by_segment
+from safemimic.memory.experiment import (
+    exploration_by_segment,
+    grasp_executions_by_segment,
+    reached_segments,
+)
 from safemimic.world.action import Action
 from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
 
@@ -89,6 +93,9 @@ def test_extraction_cancels_undone_steps_and_grasps() -> None:
     np.testing.assert_allclose(found[1].grasp, P1)  # mode 0 was undone by the backtrack to the grasp
     np.testing.assert_allclose(found[2].actions[:, 0:4], [[0.02, 0, 0.1, 0], [0, 0.03, 0.05, 0.1]])
     assert exploration_by_segment(hand_trace()) == {0: 3, 2: 3}  # forward safe_explore steps only
+    # each grasp attempt's transit, approach and close; the unwind of mode 0 does not count
+    assert grasp_executions_by_segment(hand_trace()) == {1: 6}
+    assert reached_segments(hand_trace()) == {0, 1, 2}
 
 
 def test_success_undone_later_is_not_a_success_and_bad_inverse_raises() -> None:
@@ -138,3 +145,49 @@ def test_records_from_explorer_run_roundtrip(tmp_path: Path) -> None:
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
     with pytest.raises(ValueError, match="not a readable"):
         load_records(tmp_path / "bad.npz")
+
+
+def test_a_success_undone_later_is_recorded_from_its_own_attempt() -> None:
+    """A grasp and lift that succeeded, then were unwound by a later backtrack (a failed carry, say):
+    with the recorder's history the records are those of the moment it held, with that attempt's cloud."""
+    import dataclasses
+
+    robot = ToyRobot()
+    goal = PredicateSuccess(
+        {"0:grasp(x)": lambda: robot.held_mode >= 0, "1:lift(x)": lambda: robot.pos[2] >= 0.09}
+    )
+    goals = [
+        SegmentGoal("0:grasp(x)", "grasping", target_body=7, human_approach=np.array([1.0, 0, 0])),
+        SegmentGoal("1:lift(x)", "manipulation", actions=(Action.ee([0, 0, 0.1]),)),
+    ]
+    rec = SegmentStartRecorder()
+    goals = rec.wrap_goals(goals)
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, ExplorationConfig(), trace=trace, recorder=rec)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    assert ex.run(goals).success
+    texts, kinds = segment_texts("toy", [g.name for g in goals]), [g.kind for g in goals]
+    held = records_from_trace(trace, rec.observations, texts, kinds=kinds, num_points=16)
+    assert [r.kind for r in held] == ["grasp", "motion"]
+    # a later backtrack unwinds the lift and the grasp, then the grasp segment starts again elsewhere
+    start = max(e["t"] for e in trace.events if e["type"] == "grasp_mode")
+    forward = [e for e in trace.events if e["type"] == "execute" and e["t"] > start and not e["inverse"]]
+    trace.add("backtrack", segment=1, to="grasp", reason="back to 0:grasp(x)")
+    for e in reversed(forward):
+        act = None if e["action"] is None else neg(e["action"])
+        trace.add(
+            "execute", segment=e["segment"], kind=e["kind"], action=act, inverse=True, q_safe=None, ee=None
+        )
+    later = dataclasses.replace(rec.observations[0], points=rec.observations[0].points + 5.0)
+    rec.on_event(trace.events[-1])
+    goals[0].grasp_prior(later)  # type: ignore[misc]  # the grasp segment's next start sees another cloud
+    assert records_from_trace(trace, rec.observations, texts, kinds=kinds, num_points=16) == []
+    again = records_from_trace(
+        trace, rec.observations, texts, kinds=kinds, num_points=16, history=rec.history
+    )
+    assert [r.kind for r in again] == ["grasp", "motion"]
+    for a_, b_ in zip(held, again, strict=True):
+        np.testing.assert_array_equal(a_.cloud, b_.cloud)  # the attempt's own start, not the later view
+        np.testing.assert_allclose(a_.actions, b_.actions)
+    assert again[0].grasp is not None and held[0].grasp is not None
+    np.testing.assert_allclose(again[0].grasp, held[0].grasp)

@@ -90,12 +90,17 @@ def test_experiment_harness_on_a_toy(tmp_path: Path) -> None:
     results = run_experiment(cfg, backend, HashEncoder(), tmp_path)
     for f in ("records.npz", "memory.pt", "results.json", "fig7_memory.png", "initial/toy_s0.json"):
         assert (tmp_path / f).is_file(), f
-    assert results["initial_runs"][0]["records"] == ["toy: reach_for_and_grasp(x)"]
+    # the grasp and the post-grasp motion it led (the memory predicts both)
+    assert results["initial_runs"][0]["records"] == ["toy: reach_for_and_grasp(x)", "toy: pick(x)"]
     cell = results["summary"]["toy pick"]
     assert cell["without"]["trials"] == 2 and cell["with"]["memory_used"] == 2
     assert cell["with"]["final_success"] == 1.0
     assert cell["with"]["mean"] < cell["without"]["mean"]  # the learned grasp (mode 2) is tried first
     assert cell["reduction"] > 0.5
+    assert cell["paired_trials"] == 2 and cell["with"]["reached"] == [True, True]
+    assert cell["with"]["scope_success"] == 1.0
+    # failed grasp modes cost robot motions, which the counts include
+    assert sum(cell["without"]["grasp_executions"]) > sum(cell["with"]["grasp_executions"])
     assert json.loads((tmp_path / "results.json").read_text())["summary"] == results["summary"]
     assert np.isfinite(cell["without"]["std"])
 
@@ -106,3 +111,30 @@ def test_sim_backend_serves_an_explorer_only() -> None:
     assert SimBackend(None, method="explore_no_sqf").method == "explore_no_sqf"
     with pytest.raises(ValueError, match="serves an explorer"):
         SimBackend(None, method="direct_sqf")
+
+
+def test_scope_ends_at_navigation_and_unreached_trials_are_not_paired() -> None:
+    from safemimic.memory.experiment import summarize, target_segments
+
+    verbs = ["navigate_to", "reach_for_and_grasp", "pick", "navigate_with", "place"]
+    kinds = ["navigation", "grasping", "manipulation", "navigation", "manipulation"]
+    assert target_segments(Target("b", "b", "pick", "grasp"), verbs, kinds) == (1, [1, 2])
+    assert target_segments(Target("b", "b", "pick", "trajectory"), verbs, kinds) == (2, [2])
+    with pytest.raises(ValueError, match="no 'open' segment"):
+        target_segments(Target("b", "b", "open", "grasp"), verbs, kinds)
+
+    def row(seed: int, memory: bool, explored: int, reached: bool = True) -> dict[str, Any]:
+        return {
+            "target": "b",
+            "seed": seed,
+            "memory": memory,
+            "explored": explored,
+            "reached": reached,
+            "final_success": False,
+        }
+
+    rows = [row(0, False, 10), row(0, True, 4), row(1, False, 0, reached=False), row(1, True, 30)]
+    cell = summarize(rows, [Target("b", "b", "pick", "grasp")])["b"]
+    assert cell["paired_trials"] == 1 and cell["without"]["mean"] == 10 and cell["with"]["mean"] == 4
+    assert cell["with"]["explored"] == [4, 30] and cell["without"]["reached"] == [True, False]
+    assert abs(cell["reduction"] - 0.6) < 1e-12

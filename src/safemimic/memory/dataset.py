@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from safemimic.exploration.explorer import GRASPING, SegmentGoal
+from safemimic.exploration.explorer import GRASPING, NAVIGATION, SegmentGoal
 from safemimic.exploration.grasp_modes import GraspCandidate
 from safemimic.exploration.trace import Trace
 from safemimic.world.observation import Observation
@@ -163,11 +163,17 @@ def extract_segments(trace: Trace | Mapping[str, Any]) -> dict[int, SegmentSucce
 
 
 def post_grasp_scope(kinds: Sequence[str], grasp_index: int) -> list[int]:
-    """Indices of the segments that follow grasp ``grasp_index`` up to (not including) the next grasping
-    segment: where a wrong grasp shows. ``kinds`` holds each segment's ``SegmentGoal.kind``."""
+    """Indices of the manipulation segments that follow grasp ``grasp_index`` up to (not including) the
+    next grasping or navigation segment: where a wrong grasp shows (the pick's lift, the handle's pull).
+    ``kinds`` holds each segment's ``SegmentGoal.kind``.
+
+    A drive with the object (``navigate_with``) ends the scope: what follows it (a place) is tested by
+    the carry and the place as much as by the grasp, and a grasp target counting it would charge the
+    memory for getting further (``runs/memory9``: boxing's memory run reached the place, 26 of its 39
+    actions, where the run without memory stopped at the drive)."""
     out = []
     for j in range(grasp_index + 1, len(kinds)):
-        if kinds[j] == GRASPING:
+        if kinds[j] in (GRASPING, NAVIGATION):
             break
         out.append(j)
     return out
@@ -184,20 +190,32 @@ class SegmentStartRecorder:
     before a grasp, so :meth:`wrap_goals` wraps each grasping goal's ``grasp_prior`` to capture the
     observation the explorer hands it at the segment start (the wrapped prior is still used).
 
+    ``observations`` holds each segment's latest start observation; ``history`` every attempt's, tagged
+    with the trace time ``t`` of the last event seen at capture, so :func:`records_from_trace` can take
+    the start of an attempt that succeeded and was undone later (a lift whose carry then failed).
+
     ``inner`` (e.g. a ``RerunRecorder``) receives every callback too.
     """
 
     def __init__(self, inner: Any = None) -> None:
         self.inner = inner
         self.observations: dict[int, Observation] = {}
+        self.history: dict[int, list[tuple[int, Observation]]] = {}
+        self._t = -1  # trace time of the last event seen
+
+    def _keep(self, segment: int, obs: Observation) -> None:
+        self.observations[segment] = obs
+        self.history.setdefault(segment, []).append((self._t, obs))
 
     def on_candidates(self, event: dict[str, Any], obs: Observation) -> None:
+        self._t = int(event.get("t", self._t))
         if int(event.get("depth", -1)) == 0:
-            self.observations[int(event["segment"])] = obs
+            self._keep(int(event["segment"]), obs)
         if self.inner is not None:
             self.inner.on_candidates(event, obs)
 
     def on_event(self, event: dict[str, Any]) -> None:
+        self._t = int(event.get("t", self._t))
         if self.inner is not None:
             self.inner.on_event(event)
 
@@ -212,7 +230,7 @@ class SegmentStartRecorder:
         self, index: int, prior: Callable[[Any], GraspCandidate | None] | None
     ) -> Callable[[Any], GraspCandidate | None]:
         def grasp_prior(obs: Any) -> GraspCandidate | None:
-            self.observations[index] = obs
+            self._keep(index, obs)
             return prior(obs) if prior is not None else None
 
         return grasp_prior
@@ -229,6 +247,52 @@ def cloud_of(obs: Observation, num_points: int = RECORD_POINTS, seed: int = 0) -
     return pts[idx]
 
 
+def _start_time(events: Sequence[Mapping[str, Any]], index: int, kind: str) -> int:
+    """Trace time at which the last attempt of segment ``index`` in ``events`` started: its holding
+    ``grasp_mode`` event (grasps) or its depth-0 ``candidates`` event (motions); -1 if none."""
+    for ev in reversed(events):
+        if int(ev.get("segment", -1)) != index:
+            continue
+        if kind == GRASP and ev.get("type") == "grasp_mode" and ev.get("result") == "holding":
+            return int(ev["t"])
+        if kind == MOTION and ev.get("type") == "candidates" and int(ev.get("depth", -1)) == 0:
+            return int(ev["t"])
+    return -1
+
+
+def _observation_before(history: Sequence[tuple[int, Observation]], t: int, kind: str) -> Observation | None:
+    """The latest captured observation of an attempt that started at trace time ``t``: a grasp's is
+    captured before its ``grasp_mode`` events (tag < t), a motion's at its ``candidates`` event (tag = t)."""
+    ok = [obs for tag, obs in history if (tag < t if kind == GRASP else tag <= t)]
+    return ok[-1] if ok else None
+
+
+def _holds(i: int, state: Mapping[int, SegmentSuccess], kinds: Sequence[str] | None) -> bool:
+    """Segment ``i`` succeeded in ``state``; a grasp (with ``kinds``) only with its post-grasp scope."""
+    if i not in state or not state[i].success:
+        return False
+    if state[i].kind == GRASP and kinds is not None:
+        return all(j in state and state[j].success for j in post_grasp_scope(kinds, i))
+    return True
+
+
+def first_success(
+    trace: Trace | Sequence[Mapping[str, Any]], index: int, kinds: Sequence[str] | None = None
+) -> tuple[SegmentSuccess, int] | None:
+    """The first moment segment ``index`` held (a grasp, given ``kinds``: with its post-grasp scope), even
+    if it was undone later: (what held then, as :func:`extract_segments` says, the trace time at which
+    that attempt started), or None if it never did."""
+    events = trace.events if isinstance(trace, Trace) else list(trace)
+    for k, ev in enumerate(events):
+        if ev.get("type") not in ("segment", "grasp_mode"):
+            continue
+        prefix = events[: k + 1]
+        state = extract_segments({"events": prefix})
+        if _holds(index, state, kinds):
+            return state[index], _start_time(prefix, index, state[index].kind)
+    return None
+
+
 def records_from_trace(
     trace: Trace | Mapping[str, Any],
     observations: Mapping[int, Observation],
@@ -238,6 +302,7 @@ def records_from_trace(
     num_points: int = RECORD_POINTS,
     seed: int = 0,
     source: str = "",
+    history: Mapping[int, Sequence[tuple[int, Observation]]] | None = None,
 ) -> list[MemoryRecord]:
     """Records of the successful segments of ``trace``.
 
@@ -247,29 +312,39 @@ def records_from_trace(
         segments: only these indices (default: every successful segment).
         kinds: each segment's ``SegmentGoal.kind``; when given, a grasp counts as successful only if every
             segment of its post-grasp scope (:func:`post_grasp_scope`) succeeded, i.e. the grasp led on.
+        history: every attempt's start observation (``SegmentStartRecorder.history``). When given, a
+            segment that succeeded (a grasp: with its post-grasp scope) and was undone later, e.g. by a
+            backtrack to the grasp after a failed carry, is recorded as it was when it first succeeded,
+            with the observation of that attempt's start.
     Raises:
         ValueError: a wanted successful segment has no observation (capture it with the recorder).
     """
+    events = trace.events if isinstance(trace, Trace) else list(trace["events"])
     found = extract_segments(trace)
     wanted = set(found) if segments is None else set(segments)
+    chosen: dict[int, tuple[SegmentSuccess, Observation | None]] = {}
+    for i in sorted(wanted):
+        if _holds(i, found, kinds):
+            chosen[i] = (found[i], observations.get(i))
+        elif history is not None and i in history:
+            first = first_success(events, i, kinds)
+            if first is not None:
+                state, t = first
+                obs = _observation_before(history[i], t, state.kind)
+                if obs is not None:  # (none captured: a salvage, so no record rather than an error)
+                    chosen[i] = (state, obs)
     out: list[MemoryRecord] = []
-    for i, s in found.items():
-        if i not in wanted or not s.success:
-            continue
-        if s.kind == GRASP and kinds is not None:
-            scope = post_grasp_scope(kinds, i)
-            if not all(j in found and found[j].success for j in scope):
-                continue
+    for i, (s, obs) in chosen.items():
         if i >= len(texts):
             raise ValueError(f"segment {i} has no text: pass one text per segment ({len(texts)} given)")
-        if i not in observations:
+        if obs is None:
             raise ValueError(
                 f"segment {i} ({texts[i]}) succeeded but no observation was captured at its start; pass a "
                 "SegmentStartRecorder as the explorer's recorder and run recorder.wrap_goals(goals)"
             )
         out.append(
             MemoryRecord(
-                cloud=cloud_of(observations[i], num_points, seed + i),
+                cloud=cloud_of(obs, num_points, seed + i),
                 text=texts[i],
                 kind=s.kind,
                 grasp=s.grasp if s.kind == GRASP else None,

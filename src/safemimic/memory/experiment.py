@@ -34,13 +34,19 @@ from safemimic.exploration.config import ExplorationConfig
 from safemimic.exploration.explorer import GRASPING
 from safemimic.exploration.grasp_modes import GraspModeSampler
 from safemimic.exploration.trace import Trace
-from safemimic.memory.dataset import MemoryRecord, SegmentStartRecorder, records_from_trace, segment_texts
+from safemimic.memory.dataset import (
+    MemoryRecord,
+    SegmentStartRecorder,
+    first_success,
+    post_grasp_scope,
+    records_from_trace,
+    segment_texts,
+)
 from safemimic.memory.model import MemoryConfig, TextEmbedder, TextEncoder
 from safemimic.memory.policy import PolicyMemory, apply_memory
 from safemimic.memory.train import MemoryTrainConfig, save_memory, train_memory
 
 GRASP_TARGET, TRAJECTORY_TARGET = "grasp", "trajectory"
-_SCOPE_ENDS = ("reach_for_and_grasp", "navigate_to")  # verbs that end a grasp's scope
 
 
 @dataclass(frozen=True)
@@ -147,8 +153,38 @@ def exploration_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]:
     return out
 
 
+def grasp_executions_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]:
+    """Forward executions of grasp attempts per grasping segment: the robot's transit, approach, close
+    (and any base repositioning) after each ``grasp_mode`` event, until the next ``candidates`` /
+    ``segment`` / ``grasp_mode`` event. A mode vetoed before moving executes nothing; undo motions
+    (inverse executions) do not count. These are the motions a wrong grasp costs before the post-grasp
+    segments show it, which :func:`exploration_by_segment` leaves out."""
+    events = trace.events if isinstance(trace, Trace) else trace["events"]
+    out: dict[int, int] = {}
+    current = -1
+    for ev in events:
+        typ = ev.get("type")
+        if typ == "grasp_mode":
+            current = int(ev["segment"])
+        elif typ in ("candidates", "segment", "drive_hand", "release", "backtrack"):
+            current = -1
+        elif typ == "execute" and current == int(ev["segment"]) and not ev.get("inverse"):
+            out[current] = out.get(current, 0) + 1
+    return out
+
+
+def reached_segments(trace: Trace | dict[str, Any]) -> set[int]:
+    """Segments the run started: a grasping segment with a ``grasp_mode`` event, a motion segment with
+    a ``candidates`` event (a segment never reached has no exploration to compare)."""
+    events = trace.events if isinstance(trace, Trace) else trace["events"]
+    return {int(ev["segment"]) for ev in events if ev.get("type") in ("grasp_mode", "candidates")}
+
+
 def target_segments(target: Target, verbs: Sequence[str], kinds: Sequence[str]) -> tuple[int, list[int]]:
-    """(the learned segment's index, the indices whose exploration is counted) for ``target``.
+    """(the learned segment's index, the indices whose exploration is counted) for ``target``: a
+    trajectory target counts its segment; a grasp target its grasp and the grasp's post-grasp scope
+    (:func:`~safemimic.memory.dataset.post_grasp_scope`: the manipulation segments up to the next
+    grasping or navigation segment).
 
     Raises:
         ValueError: the plan has no such segment (a parsing error or a task without it)."""
@@ -163,12 +199,7 @@ def target_segments(target: Target, verbs: Sequence[str], kinds: Sequence[str]) 
     g = next((j for j in range(v - 1, -1, -1) if kinds[j] == GRASPING), -1)
     if g < 0:
         raise ValueError(f"{target.task}: no grasping segment before the {target.verb!r} segment")
-    scope = [g]
-    for j in range(g + 1, len(verbs)):
-        if kinds[j] == GRASPING or verbs[j] in _SCOPE_ENDS:
-            break
-        scope.append(j)
-    return g, scope
+    return g, [g, *post_grasp_scope(kinds, g)]
 
 
 def _kinds(trial: Any) -> list[str]:
@@ -206,11 +237,17 @@ def collect_records(
             wanted, errors = [], []
             for t in targets:
                 try:
-                    wanted.append(target_segments(t, verbs, kinds)[0])
+                    wanted += target_segments(t, verbs, kinds)[1]  # a grasp and the motions it leads
                 except ValueError as exc:
                     errors.append(str(exc))
             new = records_from_trace(
-                trace, recorder.observations, texts, segments=wanted, kinds=kinds, source=f"{task}/seed{seed}"
+                trace,
+                recorder.observations,
+                texts,
+                segments=wanted,
+                kinds=kinds,
+                source=f"{task}/seed{seed}",
+                history=recorder.history,
             )
             records += new
             runs.append(
@@ -279,7 +316,7 @@ def evaluate(
                         scopes[t.label] = target_segments(t, verbs, kinds)
                     except ValueError:
                         continue
-                learned = sorted({s[0] for s in scopes.values()})
+                learned = sorted({j for s in scopes.values() for j in s[1]})  # grasps and what they lead
                 if use:
                     trial.goals = apply_memory(
                         trial.goals,
@@ -295,6 +332,8 @@ def evaluate(
                 ]
                 result, trace = backend.run(trial, seed, None)
                 counts = exploration_by_segment(trace)
+                grasping = grasp_executions_by_segment(trace)
+                reached = reached_segments(trace)
                 if out is not None:
                     (out / "eval").mkdir(parents=True, exist_ok=True)
                     trace.save(out / "eval" / f"{task}_s{seed}_{'memory' if use else 'human'}.json")
@@ -311,6 +350,8 @@ def evaluate(
                         )
                         continue
                     idx, scope = scopes[t.label]
+                    motion = int(sum(counts.get(j, 0) for j in scope))
+                    grasp = int(sum(grasping.get(j, 0) for j in scope))
                     rows.append(
                         {
                             "task": task,
@@ -319,8 +360,14 @@ def evaluate(
                             "seed": seed,
                             "memory": use,
                             "memory_used": idx in hooked,
-                            "explored": int(sum(counts.get(j, 0) for j in scope)),
-                            "explored_total": int(sum(counts.values())),
+                            "reached": idx in reached,
+                            "explored": motion + grasp,
+                            "explored_motion": motion,
+                            "grasp_executions": grasp,
+                            # the learned segment held at some point (a grasp: with its post-grasp
+                            # scope; a lift undone later by a backtrack to the grasp still counts)
+                            "scope_success": first_success(trace, idx, kinds) is not None,
+                            "explored_total": int(sum(counts.values()) + sum(grasping.values())),
                             "final_success": bool(getattr(result, "final_success", False)),
                             "perturbation": asdict(pert),
                             "object_moved": bool(getattr(trial, "object_moved", False)),
@@ -330,21 +377,40 @@ def evaluate(
 
 
 def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict[str, Any]:
-    """Per target: mean / std of the exploration without and with memory, reduction, success rates."""
+    """Per target: the exploration without and with memory, its reduction, and success rates.
+
+    Means and the reduction are over the *paired* trials: those whose learned segment both conditions
+    reached (a run stopped earlier, e.g. by a failed navigation, has no exploration of it to compare;
+    counting it as 0 would reward the condition that got less far). ``explored`` lists every trial,
+    ``reached`` says which counted. ``scope_success``: the target's segments all succeeded (the
+    "no loss of success" check); ``final_success``: the task's."""
     out: dict[str, Any] = {}
     for t in targets:
         cell: dict[str, Any] = {"task": t.task, "learn": t.learn}
+        by: dict[bool, dict[int, dict[str, Any]]] = {False: {}, True: {}}
+        for r in rows:
+            if r["target"] == t.label and "explored" in r:
+                by[bool(r["memory"])][int(r["seed"])] = r
+        paired = sorted(
+            k
+            for k in by[False]
+            if k in by[True] and by[False][k].get("reached", True) and by[True][k].get("reached", True)
+        )
         for use, key in ((False, "without"), (True, "with")):
-            rs = [r for r in rows if r["target"] == t.label and r["memory"] == use and "explored" in r]
-            vals = [r["explored"] for r in rs]
+            rs = [by[use][k] for k in sorted(by[use])]
+            vals = [by[use][k]["explored"] for k in paired]
             cell[key] = {
                 "trials": len(rs),
-                "explored": vals,
+                "explored": [r["explored"] for r in rs],
+                "reached": [bool(r.get("reached", True)) for r in rs],
+                "grasp_executions": [int(r.get("grasp_executions", 0)) for r in rs],
                 "mean": float(np.mean(vals)) if vals else None,
                 "std": float(np.std(vals)) if vals else None,
+                "scope_success": float(np.mean([r.get("scope_success", False) for r in rs])) if rs else None,
                 "final_success": float(np.mean([r["final_success"] for r in rs])) if rs else None,
                 "memory_used": int(sum(r.get("memory_used", False) for r in rs)),
             }
+        cell["paired_trials"] = len(paired)
         a, b = cell["without"]["mean"], cell["with"]["mean"]
         cell["reduction"] = (1.0 - b / a) if a and b is not None else None
         out[t.label.replace("\n", " ")] = cell
