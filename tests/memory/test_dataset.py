@@ -19,6 +19,7 @@ from safemimic.memory.experiment import (
     exploration_by_segment,
     grasp_executions_by_segment,
     reached_segments,
+    target_exploration,
 )
 from safemimic.world.action import Action
 from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
@@ -96,6 +97,17 @@ def test_extraction_cancels_undone_steps_and_grasps() -> None:
     # each grasp attempt's transit, approach and close; the unwind of mode 0 does not count
     assert grasp_executions_by_segment(hand_trace()) == {1: 6}
     assert reached_segments(hand_trace()) == {0, 1, 2}
+    kinds = ["navigation", "grasping", "manipulation"]
+    # the grasp target's cost: both attempts (3 motions each) and the pick's 3 explored actions
+    cost = target_exploration(hand_trace(), 1, [1, 2], kinds)
+    assert (cost.grasp, cost.motion, cost.success) == (6, 3, True)
+    # a later failure that unwinds the pick and the grasp adds nothing: the count stops at first success
+    t = hand_trace()
+    t.add("backtrack", segment=3, to="grasp", reason="back to 1:grasp(box)")
+    t.add("grasp_mode", segment=1, mode=2, pose=P0, approach=[1, 0, 0], result="missed")
+    t.add("execute", segment=1, kind="joints", action=None, inverse=False, q_safe=None, ee=None)
+    assert target_exploration(t, 1, [1, 2], kinds) == cost
+    assert grasp_executions_by_segment(t) == {1: 7}
 
 
 def test_success_undone_later_is_not_a_success_and_bad_inverse_raises() -> None:

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from safemimic.exploration.config import ExplorationConfig
-from safemimic.safety.collect import CollectSummary, _Recorder
+from safemimic.safety.collect import CollectSummary, PairRecorder
 from safemimic.world.action import Action
 
 METHODS = ("explore_no_sqf", "safemimic")
@@ -59,7 +59,7 @@ class TransitionRecorder:
     def __init__(self, robot: Any, inner: Any = None) -> None:
         self.robot = robot
         self.inner = inner
-        self.pairs = _Recorder()
+        self.pairs = PairRecorder()
         self.sibling: list[int] = []
         self.caused: list[bool] = []
         # (segment, depth) -> (observation, candidate actions, candidates executed so far)

@@ -276,12 +276,20 @@ def _holds(i: int, state: Mapping[int, SegmentSuccess], kinds: Sequence[str] | N
     return True
 
 
+@dataclass(frozen=True)
+class FirstSuccess:
+    """The first moment a segment held (see :func:`first_success`)."""
+
+    segment: SegmentSuccess  # what held then (grasp pose / surviving actions)
+    started: int  # trace time at which that attempt started (its grasp_mode / depth-0 candidates event)
+    events: int  # how many trace events lead up to it (the success event included)
+
+
 def first_success(
     trace: Trace | Sequence[Mapping[str, Any]], index: int, kinds: Sequence[str] | None = None
-) -> tuple[SegmentSuccess, int] | None:
-    """The first moment segment ``index`` held (a grasp, given ``kinds``: with its post-grasp scope), even
-    if it was undone later: (what held then, as :func:`extract_segments` says, the trace time at which
-    that attempt started), or None if it never did."""
+) -> FirstSuccess | None:
+    """The first moment segment ``index`` held (a grasp, given ``kinds``: with its post-grasp scope),
+    even if it was undone later, or None if it never did."""
     events = trace.events if isinstance(trace, Trace) else list(trace)
     for k, ev in enumerate(events):
         if ev.get("type") not in ("segment", "grasp_mode"):
@@ -289,7 +297,7 @@ def first_success(
         prefix = events[: k + 1]
         state = extract_segments({"events": prefix})
         if _holds(index, state, kinds):
-            return state[index], _start_time(prefix, index, state[index].kind)
+            return FirstSuccess(state[index], _start_time(prefix, index, state[index].kind), k + 1)
     return None
 
 
@@ -329,10 +337,9 @@ def records_from_trace(
         elif history is not None and i in history:
             first = first_success(events, i, kinds)
             if first is not None:
-                state, t = first
-                obs = _observation_before(history[i], t, state.kind)
+                obs = _observation_before(history[i], first.started, first.segment.kind)
                 if obs is not None:  # (none captured: a salvage, so no record rather than an error)
-                    chosen[i] = (state, obs)
+                    chosen[i] = (first.segment, obs)
     out: list[MemoryRecord] = []
     for i, (s, obs) in chosen.items():
         if i >= len(texts):

@@ -180,6 +180,37 @@ def reached_segments(trace: Trace | dict[str, Any]) -> set[int]:
     return {int(ev["segment"]) for ev in events if ev.get("type") in ("grasp_mode", "candidates")}
 
 
+@dataclass(frozen=True)
+class TargetExploration:
+    """What a target cost in one run (see :func:`target_exploration`)."""
+
+    motion: int  # exploratory actions of the scope's motion segments
+    grasp: int  # forward executions of the scope's grasp attempts
+    success: bool  # the learned segment held at some point
+
+    @property
+    def explored(self) -> int:
+        return self.motion + self.grasp
+
+
+def target_exploration(
+    trace: Trace | dict[str, Any], index: int, scope: Sequence[int], kinds: Sequence[str]
+) -> TargetExploration:
+    """The exploration of ``scope`` until learned segment ``index`` first held (a grasp: with its
+    post-grasp scope; a lift undone later by a backtrack to the grasp still counts as held), or over the
+    whole run if it never did. A later segment's failure that sends the explorer back to the grasp is
+    that segment's search, not this target's."""
+    events = list(trace.events if isinstance(trace, Trace) else trace["events"])
+    first = first_success(events, index, kinds)
+    upto = {"events": events if first is None else events[: first.events]}
+    counts, grasping = exploration_by_segment(upto), grasp_executions_by_segment(upto)
+    return TargetExploration(
+        motion=int(sum(counts.get(j, 0) for j in scope)),
+        grasp=int(sum(grasping.get(j, 0) for j in scope)),
+        success=first is not None,
+    )
+
+
 def target_segments(target: Target, verbs: Sequence[str], kinds: Sequence[str]) -> tuple[int, list[int]]:
     """(the learned segment's index, the indices whose exploration is counted) for ``target``: a
     trajectory target counts its segment; a grasp target its grasp and the grasp's post-grasp scope
@@ -331,8 +362,6 @@ def evaluate(
                     i for i, g in enumerate(trial.goals) if g.sampler is not None or g.grasp_prior is not None
                 ]
                 result, trace = backend.run(trial, seed, None)
-                counts = exploration_by_segment(trace)
-                grasping = grasp_executions_by_segment(trace)
                 reached = reached_segments(trace)
                 if out is not None:
                     (out / "eval").mkdir(parents=True, exist_ok=True)
@@ -350,8 +379,7 @@ def evaluate(
                         )
                         continue
                     idx, scope = scopes[t.label]
-                    motion = int(sum(counts.get(j, 0) for j in scope))
-                    grasp = int(sum(grasping.get(j, 0) for j in scope))
+                    count = target_exploration(trace, idx, scope, kinds)
                     rows.append(
                         {
                             "task": task,
@@ -361,13 +389,14 @@ def evaluate(
                             "memory": use,
                             "memory_used": idx in hooked,
                             "reached": idx in reached,
-                            "explored": motion + grasp,
-                            "explored_motion": motion,
-                            "grasp_executions": grasp,
-                            # the learned segment held at some point (a grasp: with its post-grasp
-                            # scope; a lift undone later by a backtrack to the grasp still counts)
-                            "scope_success": first_success(trace, idx, kinds) is not None,
-                            "explored_total": int(sum(counts.values()) + sum(grasping.values())),
+                            "explored": count.explored,
+                            "explored_motion": count.motion,
+                            "grasp_executions": count.grasp,
+                            "scope_success": count.success,
+                            "explored_total": int(
+                                sum(exploration_by_segment(trace).values())
+                                + sum(grasp_executions_by_segment(trace).values())
+                            ),
                             "final_success": bool(getattr(result, "final_success", False)),
                             "perturbation": asdict(pert),
                             "object_moved": bool(getattr(trial, "object_moved", False)),

@@ -102,8 +102,9 @@ def _spawn(seed: int, n: int) -> list[int]:
 
 
 @dataclass
-class _Recorder:
-    """Accumulates the pairs of one episode."""
+class PairRecorder:
+    """Accumulates the labelled (s, a) pairs of one episode (the collector's and the task-scene
+    transitions' recorder)."""
 
     points: list[np.ndarray] = field(default_factory=list)
     valid: list[int] = field(default_factory=list)
@@ -208,7 +209,7 @@ def episode_arrays(family: str, seed: int, config: CollectConfig | None = None) 
     sim.set_compliance(family == "articulated")  # as the explorer does once it holds a handle
     rng = np.random.default_rng(plan_seed)
     planner = make_planner(scene, sim, rng, config.planner)
-    rec = _Recorder()
+    rec = PairRecorder()
     goal = False
     setup_moves = 0
     phases: dict[str, int] = {}
@@ -285,9 +286,9 @@ class CollectSummary:
         cls, path: Path, new_pairs: int, new_episodes: int, skipped_episodes: int, seconds: float
     ) -> CollectSummary:
         """The summary of a collection call that wrote ``path`` (its counts and rates read back)."""
-        with h5py.File(path, "r") as f:
+        with h5py.File(path, "r") as f:  # opened once for the counters and the rates
             num_pairs, num_episodes = int(f.attrs["num_pairs"]), int(f.attrs["num_episodes"])
-        rate, goals = dataset_rates(path)
+            rate, goals = _rates(f)
         return cls(
             path=path,
             num_pairs=num_pairs,
@@ -492,10 +493,14 @@ def collect(
 def dataset_rates(path: str | Path) -> tuple[np.ndarray, dict[str, float]]:
     """(K,) per-mode positive rates over the committed pairs, and the goal-reached share per family."""
     with h5py.File(path, "r") as f:
-        p, e = int(f.attrs["num_pairs"]), int(f.attrs["num_episodes"])
-        labels = f["labels"][:p].astype(np.float64)
-        fams = [x.decode() if isinstance(x, bytes) else str(x) for x in f["scene_family"][:e]]
-        goal = f["goal_reached"][:e].astype(bool)
+        return _rates(f)
+
+
+def _rates(f: h5py.File) -> tuple[np.ndarray, dict[str, float]]:
+    p, e = int(f.attrs["num_pairs"]), int(f.attrs["num_episodes"])
+    labels = f["labels"][:p].astype(np.float64)
+    fams = [x.decode() if isinstance(x, bytes) else str(x) for x in f["scene_family"][:e]]
+    goal = f["goal_reached"][:e].astype(bool)
     rate = labels.mean(axis=0) if p else np.full(NUM_FAILURE_MODES, np.nan)
     goals = {
         fam: float(np.mean([g for g, f2 in zip(goal, fams, strict=True) if f2 == fam]))
@@ -578,7 +583,7 @@ def _task_rollout(
     )
     robot.reset(obs_seed)
     rng = np.random.default_rng(plan_seed)
-    rec = _Recorder()
+    rec = PairRecorder()
     drift = np.zeros(10)
     drift[0:3] = rng.normal(size=3)
     drift[0:3] *= rng.uniform(0.04, 0.12) / max(float(np.linalg.norm(drift[0:3])), 1e-9)
@@ -600,6 +605,7 @@ __all__ = [
     "DEFAULT_PAIRS",
     "CollectConfig",
     "CollectSummary",
+    "PairRecorder",
     "TaskTransitionConfig",
     "collect",
     "collect_task_transitions",
