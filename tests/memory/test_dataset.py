@@ -101,6 +101,7 @@ def test_extraction_cancels_undone_steps_and_grasps() -> None:
     # the grasp target's cost: both attempts (3 motions each) and the pick's 3 explored actions
     cost = target_exploration(hand_trace(), 1, [1, 2], kinds)
     assert (cost.grasp, cost.motion, cost.success) == (6, 3, True)
+    assert cost.floor == 3 + 2  # mode 1's transit, approach and close, and the pick's two kept steps
     # a later failure that unwinds the pick and the grasp adds nothing: the count stops at first success
     t = hand_trace()
     t.add("backtrack", segment=3, to="grasp", reason="back to 1:grasp(box)")

@@ -35,8 +35,10 @@ from safemimic.exploration.explorer import GRASPING
 from safemimic.exploration.grasp_modes import GraspModeSampler
 from safemimic.exploration.trace import Trace
 from safemimic.memory.dataset import (
+    GRASP,
     MemoryRecord,
     SegmentStartRecorder,
+    extract_segments,
     first_success,
     post_grasp_scope,
     records_from_trace,
@@ -187,6 +189,7 @@ class TargetExploration:
     motion: int  # exploratory actions of the scope's motion segments
     grasp: int  # forward executions of the scope's grasp attempts
     success: bool  # the learned segment held at some point
+    floor: int | None = None  # the successful attempt's own motions: the least a search could cost
 
     @property
     def explored(self) -> int:
@@ -204,10 +207,27 @@ def target_exploration(
     first = first_success(events, index, kinds)
     upto = {"events": events if first is None else events[: first.events]}
     counts, grasping = exploration_by_segment(upto), grasp_executions_by_segment(upto)
+    floor = None
+    if first is not None:  # the held attempt's grasp motions and the surviving scope actions
+        state = extract_segments(upto)
+        floor = 0
+        for j in scope:
+            if state[j].kind == GRASP:
+                held = max(
+                    k
+                    for k, ev in enumerate(upto["events"])
+                    if ev.get("type") == "grasp_mode"
+                    and int(ev["segment"]) == j
+                    and ev.get("result") == "holding"
+                )
+                floor += grasp_executions_by_segment({"events": upto["events"][held:]}).get(j, 0)
+            else:
+                floor += len(state[j].actions)
     return TargetExploration(
         motion=int(sum(counts.get(j, 0) for j in scope)),
         grasp=int(sum(grasping.get(j, 0) for j in scope)),
         success=first is not None,
+        floor=floor,
     )
 
 
@@ -393,6 +413,7 @@ def evaluate(
                             "explored_motion": count.motion,
                             "grasp_executions": count.grasp,
                             "scope_success": count.success,
+                            "floor": count.floor,
                             "explored_total": int(
                                 sum(exploration_by_segment(trace).values())
                                 + sum(grasp_executions_by_segment(trace).values())
@@ -433,6 +454,7 @@ def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict
                 "explored": [r["explored"] for r in rs],
                 "reached": [bool(r.get("reached", True)) for r in rs],
                 "grasp_executions": [int(r.get("grasp_executions", 0)) for r in rs],
+                "floor": [r.get("floor") for r in rs],
                 "mean": float(np.mean(vals)) if vals else None,
                 "std": float(np.std(vals)) if vals else None,
                 "scope_success": float(np.mean([r.get("scope_success", False) for r in rs])) if rs else None,
