@@ -9,6 +9,7 @@ from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess,
 from safemimic.memory.dataset import (
     SegmentStartRecorder,
     extract_segments,
+    first_success,
     load_records,
     records_from_trace,
     save_records,
@@ -102,13 +103,43 @@ def test_extraction_cancels_undone_steps_and_grasps() -> None:
     cost = target_exploration(hand_trace(), 1, [1, 2], kinds)
     assert (cost.grasp, cost.motion, cost.success) == (6, 3, True)
     assert cost.floor == 3 + 2  # mode 1's transit, approach and close, and the pick's two kept steps
-    # a later failure that unwinds the pick and the grasp adds nothing: the count stops at first success
+    # a later backtrack to the grasp and a missed retry add nothing: the count stops at first success
     t = hand_trace()
     t.add("backtrack", segment=3, to="grasp", reason="back to 1:grasp(box)")
     t.add("grasp_mode", segment=1, mode=2, pose=P0, approach=[1, 0, 0], result="missed")
     t.add("execute", segment=1, kind="joints", action=None, inverse=False, q_safe=None, ee=None)
     assert target_exploration(t, 1, [1, 2], kinds) == cost
     assert grasp_executions_by_segment(t) == {1: 7}
+    # a trajectory target: the pick's 3 explored actions, of which the 2 of the last attempt were kept
+    traj = target_exploration(hand_trace(), 2, [2], kinds)
+    assert (traj.grasp, traj.motion, traj.floor, traj.success) == (0, 3, 2, True)
+    # never held: no floor; the whole run is counted
+    cut = hand_trace()
+    cut.events = cut.events[:-1]  # without the pick's final success
+    never = target_exploration(cut, 1, [1, 2], kinds)
+    assert (never.success, never.floor, never.grasp, never.motion) == (False, None, 6, 3)
+    with pytest.raises(ValueError, match="not in its scope"):
+        target_exploration(hand_trace(), 1, [2], kinds)
+
+
+def test_first_success_events_end_where_the_success_is_proven() -> None:
+    t = hand_trace()
+    kinds = ["navigation", "grasping", "manipulation"]
+    last = len(t.events)  # the pick's success is the last event
+    pick = first_success(t, 2, kinds)
+    assert pick is not None and pick.events == last and pick.segment.success
+    grasp = first_success(t, 1, kinds)  # the grasp is proven by the same lift (mode 1's attempt)
+    assert grasp is not None and grasp.events == last
+    assert grasp.started == max(e["t"] for e in t.events if e["type"] == "grasp_mode")
+    # with nothing to prove it, a grasp holds at its grasp_mode event; its motions follow that event
+    bare = first_success(t, 1, None)
+    k = next(i for i, e in enumerate(t.events) if e["type"] == "grasp_mode")
+    assert bare is not None and bare.events == k + 4  # the event and the transit, approach and close
+    assert first_success(t.events[:k], 1, None) is None
+    as_dict = first_success({"events": t.events}, 2, kinds)  # a trace loaded from JSON
+    assert as_dict is not None and (as_dict.events, as_dict.started) == (pick.events, pick.started)
+    with pytest.raises(ValueError, match="'events' list"):
+        first_success({"t": t.events}, 2, kinds)
 
 
 def test_success_undone_later_is_not_a_success_and_bad_inverse_raises() -> None:
@@ -195,12 +226,17 @@ def test_a_success_undone_later_is_recorded_from_its_own_attempt() -> None:
     rec.on_event(trace.events[-1])
     goals[0].grasp_prior(later)  # type: ignore[misc]  # the grasp segment's next start sees another cloud
     assert records_from_trace(trace, rec.observations, texts, kinds=kinds, num_points=16) == []
+    # an earlier capture of each segment too (tagged before everything), with a cloud of its own
+    for entries in rec.history.values():
+        first_obs = entries[0][1]
+        entries.insert(0, (-5, dataclasses.replace(first_obs, points=first_obs.points - 7.0)))
     again = records_from_trace(
         trace, rec.observations, texts, kinds=kinds, num_points=16, history=rec.history
     )
     assert [r.kind for r in again] == ["grasp", "motion"]
     for a_, b_ in zip(held, again, strict=True):
-        np.testing.assert_array_equal(a_.cloud, b_.cloud)  # the attempt's own start, not the later view
+        # the attempt's own start: neither the earlier capture (-7) nor the later view (+5)
+        np.testing.assert_array_equal(a_.cloud, b_.cloud)
         np.testing.assert_allclose(a_.actions, b_.actions)
     assert again[0].grasp is not None and held[0].grasp is not None
     np.testing.assert_allclose(again[0].grasp, held[0].grasp)

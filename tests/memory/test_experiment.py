@@ -138,3 +138,8 @@ def test_scope_ends_at_navigation_and_unreached_trials_are_not_paired() -> None:
     assert cell["paired_trials"] == 1 and cell["without"]["mean"] == 10 and cell["with"]["mean"] == 4
     assert cell["with"]["explored"] == [4, 30] and cell["without"]["reached"] == [True, False]
     assert abs(cell["reduction"] - 0.6) < 1e-12
+    # rows of an older results file say nothing of reaching or success: unknown, not "no"
+    old = [{k: v for k, v in r.items() if k != "reached"} for r in rows]
+    cell = summarize(old, [Target("b", "b", "pick", "grasp")])["b"]
+    assert cell["paired_trials"] == 2 and cell["with"]["reached"] == [None, None]
+    assert cell["with"]["scope_success"] is None and cell["with"]["grasp_executions"] == [None, None]

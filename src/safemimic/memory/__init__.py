@@ -3,10 +3,13 @@ bias later exploration with them (Algorithm 1's pi_mem). See ``docs/memory.md``.
 
 from safemimic.memory.augment import AugmentConfig, Transform, augment
 from safemimic.memory.dataset import (
+    FirstSuccess,
     MemoryRecord,
     SegmentStartRecorder,
     extract_segments,
+    first_success,
     load_records,
+    post_grasp_scope,
     records_from_trace,
     save_records,
     segment_text,
@@ -24,6 +27,7 @@ from safemimic.memory.train import (
 
 __all__ = [
     "AugmentConfig",
+    "FirstSuccess",
     "HashEncoder",
     "MemoryCheckpointError",
     "MemoryConfig",
@@ -39,8 +43,10 @@ __all__ = [
     "apply_memory",
     "augment",
     "extract_segments",
+    "first_success",
     "load_memory",
     "load_records",
+    "post_grasp_scope",
     "records_from_trace",
     "save_memory",
     "save_records",

@@ -100,6 +100,7 @@ class SegmentSuccess:
     success: bool
     grasp: np.ndarray | None = None  # (7,) the grasp in effect at the end
     actions: np.ndarray = field(default_factory=lambda: np.zeros((0, 10)))  # (T, 10) not undone
+    times: tuple[int, ...] = ()  # (T,) trace time ``t`` of each action's execute event
 
 
 def extract_segments(trace: Trace | Mapping[str, Any]) -> dict[int, SegmentSuccess]:
@@ -155,8 +156,14 @@ def extract_segments(trace: Trace | Mapping[str, Any]) -> dict[int, SegmentSucce
                     del grasp_mark[g]
     out: dict[int, SegmentSuccess] = {}
     for i, ok in last_motion.items():
-        acts = [a for s, k, a, _ in stack if s == i and k == "action" and a is not None]
-        out[i] = SegmentSuccess(i, MOTION, ok, actions=np.asarray(acts).reshape(-1, 10))
+        kept = [(a, t) for s, k, a, t in stack if s == i and k == "action" and a is not None]
+        out[i] = SegmentSuccess(
+            i,
+            MOTION,
+            ok,
+            actions=np.asarray([a for a, _ in kept]).reshape(-1, 10),
+            times=tuple(int(t) for _, t in kept),
+        )
     for i, pose in grasp_pose.items():
         out[i] = SegmentSuccess(i, GRASP, pose is not None and i in grasp_mark, grasp=pose)
     return dict(sorted(out.items()))
@@ -276,28 +283,50 @@ def _holds(i: int, state: Mapping[int, SegmentSuccess], kinds: Sequence[str] | N
     return True
 
 
+TraceLike = Trace | Mapping[str, Any] | Sequence[Mapping[str, Any]]
+
+
+def trace_events(trace: TraceLike) -> list[Mapping[str, Any]]:
+    """The events of a :class:`Trace`, of a trace dict (``{"events": [...]}``, as saved) or of a list."""
+    if isinstance(trace, Trace):
+        return list(trace.events)
+    if isinstance(trace, Mapping):
+        if "events" not in trace:
+            raise ValueError(f"a trace dict has an 'events' list; got keys {sorted(trace)}")
+        return list(trace["events"])
+    return list(trace)
+
+
 @dataclass(frozen=True)
 class FirstSuccess:
     """The first moment a segment held (see :func:`first_success`)."""
 
     segment: SegmentSuccess  # what held then (grasp pose / surviving actions)
+    state: Mapping[int, SegmentSuccess]  # every segment's state at that moment
     started: int  # trace time at which that attempt started (its grasp_mode / depth-0 candidates event)
-    events: int  # how many trace events lead up to it (the success event included)
+    events: int  # how many trace events lead up to it, the attempt's own executions included
 
 
-def first_success(
-    trace: Trace | Sequence[Mapping[str, Any]], index: int, kinds: Sequence[str] | None = None
-) -> FirstSuccess | None:
+def first_success(trace: TraceLike, index: int, kinds: Sequence[str] | None = None) -> FirstSuccess | None:
     """The first moment segment ``index`` held (a grasp, given ``kinds``: with its post-grasp scope),
-    even if it was undone later, or None if it never did."""
-    events = trace.events if isinstance(trace, Trace) else list(trace)
+    even if it was undone later, or None if it never did.
+
+    A grasp with nothing to prove it (an empty scope, or no ``kinds``) holds at its ``grasp_mode``
+    event, whose motions (transit, approach, close) are traced after it; ``events`` then runs to the end
+    of those executions."""
+    events = trace_events(trace)
     for k, ev in enumerate(events):
         if ev.get("type") not in ("segment", "grasp_mode"):
             continue
         prefix = events[: k + 1]
         state = extract_segments({"events": prefix})
         if _holds(index, state, kinds):
-            return FirstSuccess(state[index], _start_time(prefix, index, state[index].kind), k + 1)
+            end = k + 1
+            if ev.get("type") == "grasp_mode":
+                while end < len(events) and events[end].get("type") in ("execute", "look"):
+                    end += 1
+            seg = state[index]
+            return FirstSuccess(seg, state, _start_time(prefix, index, seg.kind), end)
     return None
 
 
@@ -327,21 +356,32 @@ def records_from_trace(
     Raises:
         ValueError: a wanted successful segment has no observation (capture it with the recorder).
     """
-    events = trace.events if isinstance(trace, Trace) else list(trace["events"])
-    found = extract_segments(trace)
+    events = trace_events(trace)
+    found = extract_segments({"events": events})
     wanted = set(found) if segments is None else set(segments)
     chosen: dict[int, tuple[SegmentSuccess, Observation | None]] = {}
     for i in sorted(wanted):
+        if i in chosen:
+            continue
         if _holds(i, found, kinds):
             chosen[i] = (found[i], observations.get(i))
         elif history is not None and i in history:
             first = first_success(events, i, kinds)
-            if first is not None:
-                obs = _observation_before(history[i], first.started, first.segment.kind)
+            if first is None:
+                continue
+            # a grasp's scope motions come from the same moment (the lift that proved this grasp)
+            scope = post_grasp_scope(kinds, i) if first.segment.kind == GRASP and kinds is not None else []
+            prefix = events[: first.events]
+            for j in [i, *scope]:
+                if j != i and (j not in wanted or j in chosen or j not in history):
+                    continue
+                seg = first.state[j]
+                started = first.started if j == i else _start_time(prefix, j, seg.kind)
+                obs = _observation_before(history[j], started, seg.kind)
                 if obs is not None:  # (none captured: a salvage, so no record rather than an error)
-                    chosen[i] = (first.segment, obs)
+                    chosen[j] = (seg, obs)
     out: list[MemoryRecord] = []
-    for i, (s, obs) in chosen.items():
+    for i, (s, obs) in sorted(chosen.items()):
         if i >= len(texts):
             raise ValueError(f"segment {i} has no text: pass one text per segment ({len(texts)} given)")
         if obs is None:

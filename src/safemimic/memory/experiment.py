@@ -6,14 +6,16 @@
 3. **Evaluation** (:func:`evaluate`): per task and trial, a random perturbation (object position, if
    the task config has the field, and the robot's start pose: small base offset and yaw, so the robot
    sees the scene from another viewpoint after the navigation segments); SafeMimic is run on the same
-   perturbed set-up without and with the memory, and the exploratory actions (forward actions tried by
-   ``safe_explore``, as ``ExplorationResult.explored_actions``) are counted in each target's scope.
+   perturbed set-up without and with the memory, and each target's cost is counted
+   (:func:`target_exploration`): the forward motions of its grasp attempts plus its exploratory actions
+   (forward actions tried by ``safe_explore``, as ``ExplorationResult.explored_actions``), until the
+   target first held.
 
 Targets (the paper's): the pick grasps of boxing, shelving and refrigerating, the opening (handle) grasps
 of refrigerating and store_in_drawer, and the full drawer-opening trajectory of store_in_drawer. A grasp
-target's count is the exploration of the segments its grasp leads (from the grasp up to the next
-navigate_to or grasping segment), where a wrong grasp costs exploration; a trajectory target's count is
-the exploration of that segment.
+target's scope is the grasp and its post-grasp scope (the manipulation segments up to the next grasping or
+navigation segment: the lift, the pull), where a wrong grasp shows; a trajectory target's scope is its
+segment. The memory learns every segment of a scope.
 
 The pipeline is reached through a :class:`Backend` (``prepare`` / ``verbs`` / ``run``): :class:`SimBackend`
 uses ``safemimic.evaluation``; tests use a toy backend.
@@ -23,7 +25,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -38,11 +40,12 @@ from safemimic.memory.dataset import (
     GRASP,
     MemoryRecord,
     SegmentStartRecorder,
-    extract_segments,
+    TraceLike,
     first_success,
     post_grasp_scope,
     records_from_trace,
     segment_texts,
+    trace_events,
 )
 from safemimic.memory.model import MemoryConfig, TextEmbedder, TextEncoder
 from safemimic.memory.policy import PolicyMemory, apply_memory
@@ -135,36 +138,44 @@ class Backend(Protocol):
 # -- counting -------------------------------------------------------------------------------------------
 
 
-def exploration_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]:
-    """Forward actions executed by ``safe_explore`` per segment (their sum is the run's
-    ``explored_actions``): forward ``action`` executions after a ``candidates`` event of the segment and
-    before the next ``grasp_mode`` / ``segment`` / ``drive_hand`` / ``release`` event (grasp executions,
-    a drive's hand lift and lower, a late release and inverses do not count)."""
-    events = trace.events if isinstance(trace, Trace) else trace["events"]
-    out: dict[int, int] = {}
+def explored_executions(trace: TraceLike) -> list[Mapping[str, Any]]:
+    """The execute events that :func:`exploration_by_segment` counts: forward ``action`` executions after
+    a ``candidates`` event and before the next ``grasp_mode`` / ``segment`` / ``drive_hand`` /
+    ``release`` event (grasp executions, a drive's hand lift and lower, a late release and inverses do
+    not count)."""
+    out = []
     exploring = False
-    for ev in events:
+    for ev in trace_events(trace):
         typ = ev.get("type")
         if typ == "candidates":
             exploring = True
         elif typ in ("grasp_mode", "segment", "drive_hand", "release"):
             exploring = False  # (a drive's hand lift / lower is not explored)
         elif typ == "execute" and exploring and ev.get("kind") == "action" and not ev.get("inverse"):
-            s = int(ev["segment"])
-            out[s] = out.get(s, 0) + 1
+            out.append(ev)
     return out
 
 
-def grasp_executions_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]:
-    """Forward executions of grasp attempts per grasping segment: the robot's transit, approach, close
-    (and any base repositioning) after each ``grasp_mode`` event, until the next ``candidates`` /
-    ``segment`` / ``grasp_mode`` event. A mode vetoed before moving executes nothing; undo motions
+def exploration_by_segment(trace: TraceLike) -> dict[int, int]:
+    """Forward actions executed by ``safe_explore`` per segment (their sum is the run's
+    ``explored_actions``; which ones: :func:`explored_executions`)."""
+    out: dict[int, int] = {}
+    for ev in explored_executions(trace):
+        s = int(ev["segment"])
+        out[s] = out.get(s, 0) + 1
+    return out
+
+
+def grasp_executions_by_segment(trace: TraceLike) -> dict[int, int]:
+    """Forward executions of grasp attempts per grasping segment: every motion of the attempt (opening
+    the gripper, a rise, the transit, the approach steps, the close, any base repositioning) after each
+    ``grasp_mode`` event, until the next ``candidates`` / ``segment`` / ``grasp_mode`` / ``drive_hand`` /
+    ``release`` / ``backtrack`` event. A mode vetoed before moving executes nothing; undo motions
     (inverse executions) do not count. These are the motions a wrong grasp costs before the post-grasp
     segments show it, which :func:`exploration_by_segment` leaves out."""
-    events = trace.events if isinstance(trace, Trace) else trace["events"]
     out: dict[int, int] = {}
     current = -1
-    for ev in events:
+    for ev in trace_events(trace):
         typ = ev.get("type")
         if typ == "grasp_mode":
             current = int(ev["segment"])
@@ -175,11 +186,12 @@ def grasp_executions_by_segment(trace: Trace | dict[str, Any]) -> dict[int, int]
     return out
 
 
-def reached_segments(trace: Trace | dict[str, Any]) -> set[int]:
+def reached_segments(trace: TraceLike) -> set[int]:
     """Segments the run started: a grasping segment with a ``grasp_mode`` event, a motion segment with
     a ``candidates`` event (a segment never reached has no exploration to compare)."""
-    events = trace.events if isinstance(trace, Trace) else trace["events"]
-    return {int(ev["segment"]) for ev in events if ev.get("type") in ("grasp_mode", "candidates")}
+    return {
+        int(ev["segment"]) for ev in trace_events(trace) if ev.get("type") in ("grasp_mode", "candidates")
+    }
 
 
 @dataclass(frozen=True)
@@ -189,40 +201,53 @@ class TargetExploration:
     motion: int  # exploratory actions of the scope's motion segments
     grasp: int  # forward executions of the scope's grasp attempts
     success: bool  # the learned segment held at some point
-    floor: int | None = None  # the successful attempt's own motions: the least a search could cost
+    # what the succeeding attempt itself cost in this run (None: no success): the held grasp's
+    # executions and the scope's explored actions that were kept; ``explored - floor`` is the search
+    # spent on attempts that failed or were undone. A shorter successful sequence lowers it too.
+    floor: int | None = None
 
     @property
     def explored(self) -> int:
+        """Grasp executions plus exploratory actions: the target's whole cost."""
         return self.motion + self.grasp
 
 
 def target_exploration(
-    trace: Trace | dict[str, Any], index: int, scope: Sequence[int], kinds: Sequence[str]
+    trace: TraceLike, index: int, scope: Sequence[int], kinds: Sequence[str]
 ) -> TargetExploration:
     """The exploration of ``scope`` until learned segment ``index`` first held (a grasp: with its
     post-grasp scope; a lift undone later by a backtrack to the grasp still counts as held), or over the
     whole run if it never did. A later segment's failure that sends the explorer back to the grasp is
-    that segment's search, not this target's."""
-    events = list(trace.events if isinstance(trace, Trace) else trace["events"])
+    that segment's search, not this target's.
+
+    Raises:
+        ValueError: ``index`` is not in ``scope`` (``target_segments`` gives both)."""
+    if index not in scope:
+        raise ValueError(f"the learned segment {index} is not in its scope {list(scope)}")
+    events = trace_events(trace)
     first = first_success(events, index, kinds)
-    upto = {"events": events if first is None else events[: first.events]}
+    upto = events if first is None else events[: first.events]
     counts, grasping = exploration_by_segment(upto), grasp_executions_by_segment(upto)
     floor = None
-    if first is not None:  # the held attempt's grasp motions and the surviving scope actions
-        state = extract_segments(upto)
+    if first is not None:  # the held attempt's grasp motions and the kept explored actions
+        explored_t = {int(ev["t"]) for ev in explored_executions(upto)}
         floor = 0
         for j in scope:
-            if state[j].kind == GRASP:
-                held = max(
+            seg = first.state.get(j)
+            if seg is None:
+                continue
+            if seg.kind == GRASP:
+                held = [
                     k
-                    for k, ev in enumerate(upto["events"])
+                    for k, ev in enumerate(upto)
                     if ev.get("type") == "grasp_mode"
                     and int(ev["segment"]) == j
                     and ev.get("result") == "holding"
-                )
-                floor += grasp_executions_by_segment({"events": upto["events"][held:]}).get(j, 0)
+                ]
+                if held:
+                    floor += grasp_executions_by_segment(upto[held[-1] :]).get(j, 0)
             else:
-                floor += len(state[j].actions)
+                floor += sum(t in explored_t for t in seg.times)
     return TargetExploration(
         motion=int(sum(counts.get(j, 0) for j in scope)),
         grasp=int(sum(grasping.get(j, 0) for j in scope)),
@@ -426,14 +451,21 @@ def evaluate(
     return rows
 
 
+def _mean_known(values: Sequence[Any]) -> float | None:
+    known = [float(v) for v in values if v is not None]
+    return float(np.mean(known)) if known else None
+
+
 def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict[str, Any]:
     """Per target: the exploration without and with memory, its reduction, and success rates.
 
     Means and the reduction are over the *paired* trials: those whose learned segment both conditions
     reached (a run stopped earlier, e.g. by a failed navigation, has no exploration of it to compare;
-    counting it as 0 would reward the condition that got less far). ``explored`` lists every trial,
-    ``reached`` says which counted. ``scope_success``: the target's segments all succeeded (the
-    "no loss of success" check); ``final_success``: the task's."""
+    counting it as 0 would reward the condition that got less far). ``explored`` lists every trial and
+    ``reached`` whether each reached the segment; a trial counts only if both conditions did
+    (``paired_trials``). ``scope_success``: the learned segment held at some point (the "no loss of
+    success" check); ``final_success``: the task's. Rows written before these fields existed say
+    nothing of them: their entries are None (and such a trial is paired, as it was then)."""
     out: dict[str, Any] = {}
     for t in targets:
         cell: dict[str, Any] = {"task": t.task, "learn": t.learn}
@@ -452,12 +484,12 @@ def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict
             cell[key] = {
                 "trials": len(rs),
                 "explored": [r["explored"] for r in rs],
-                "reached": [bool(r.get("reached", True)) for r in rs],
-                "grasp_executions": [int(r.get("grasp_executions", 0)) for r in rs],
+                "reached": [r.get("reached") for r in rs],
+                "grasp_executions": [r.get("grasp_executions") for r in rs],
                 "floor": [r.get("floor") for r in rs],
                 "mean": float(np.mean(vals)) if vals else None,
                 "std": float(np.std(vals)) if vals else None,
-                "scope_success": float(np.mean([r.get("scope_success", False) for r in rs])) if rs else None,
+                "scope_success": _mean_known([r.get("scope_success") for r in rs]),
                 "final_success": float(np.mean([r["final_success"] for r in rs])) if rs else None,
                 "memory_used": int(sum(r.get("memory_used", False) for r in rs)),
             }
@@ -487,7 +519,8 @@ def plot(summary: dict[str, Any], path: Path) -> Path:
         stds = [summary[k][key]["std"] or 0.0 for k in labels]
         ax.bar(x + off, means, w, yerr=stds, color=colour, label=name, capsize=3)
         for i, k in enumerate(labels):
-            vals = summary[k][key]["explored"]
+            cell = summary[k][key]  # dots: the trials that reached the segment (bars: paired means)
+            vals = [v for v, r in zip(cell["explored"], cell["reached"], strict=True) if r is not False]
             ax.scatter(np.full(len(vals), x[i] + off), vals, s=10, color="k", zorder=3)
     for i, k in enumerate(labels):
         r = summary[k]["reduction"]
