@@ -7,6 +7,7 @@ import pytest
 
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
 from safemimic.memory.dataset import (
+    Capture,
     SegmentStartRecorder,
     extract_segments,
     first_success,
@@ -228,8 +229,8 @@ def test_a_success_undone_later_is_recorded_from_its_own_attempt() -> None:
     assert records_from_trace(trace, rec.observations, texts, kinds=kinds, num_points=16) == []
     # an earlier capture of each segment too (tagged before everything), with a cloud of its own
     for entries in rec.history.values():
-        first_obs = entries[0][1]
-        entries.insert(0, (-5, dataclasses.replace(first_obs, points=first_obs.points - 7.0)))
+        first_obs = entries[0].observation
+        entries.insert(0, Capture(-5, dataclasses.replace(first_obs, points=first_obs.points - 7.0)))
     again = records_from_trace(
         trace, rec.observations, texts, kinds=kinds, num_points=16, history=rec.history
     )

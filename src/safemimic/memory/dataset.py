@@ -17,7 +17,7 @@ import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -189,6 +189,13 @@ def post_grasp_scope(kinds: Sequence[str], grasp_index: int) -> list[int]:
 # -- capturing observations during a run ----------------------------------------------------------------
 
 
+class Capture(NamedTuple):
+    """One observation a :class:`SegmentStartRecorder` kept."""
+
+    t: int  # trace time of the last event seen when it was captured (-1: before any)
+    observation: Observation  # what the robot saw then (points in the robot base frame at that moment)
+
+
 class SegmentStartRecorder:
     """Explorer ``recorder`` keeping the observation at the start of each segment's latest attempt.
 
@@ -207,12 +214,12 @@ class SegmentStartRecorder:
     def __init__(self, inner: Any = None) -> None:
         self.inner = inner
         self.observations: dict[int, Observation] = {}
-        self.history: dict[int, list[tuple[int, Observation]]] = {}
+        self.history: dict[int, list[Capture]] = {}
         self._t = -1  # trace time of the last event seen
 
     def _keep(self, segment: int, obs: Observation) -> None:
         self.observations[segment] = obs
-        self.history.setdefault(segment, []).append((self._t, obs))
+        self.history.setdefault(segment, []).append(Capture(self._t, obs))
 
     def on_candidates(self, event: dict[str, Any], obs: Observation) -> None:
         self._t = int(event.get("t", self._t))
@@ -267,7 +274,7 @@ def _start_time(events: Sequence[Mapping[str, Any]], index: int, kind: str) -> i
     return -1
 
 
-def _observation_before(history: Sequence[tuple[int, Observation]], t: int, kind: str) -> Observation | None:
+def _observation_before(history: Sequence[Capture], t: int, kind: str) -> Observation | None:
     """The latest captured observation of an attempt that started at trace time ``t``: a grasp's is
     captured before its ``grasp_mode`` events (tag < t), a motion's at its ``candidates`` event (tag = t)."""
     ok = [obs for tag, obs in history if (tag < t if kind == GRASP else tag <= t)]
@@ -339,7 +346,7 @@ def records_from_trace(
     num_points: int = RECORD_POINTS,
     seed: int = 0,
     source: str = "",
-    history: Mapping[int, Sequence[tuple[int, Observation]]] | None = None,
+    history: Mapping[int, Sequence[Capture]] | None = None,
 ) -> list[MemoryRecord]:
     """Records of the successful segments of ``trace``.
 
