@@ -219,7 +219,10 @@ class SegmentStartRecorder:
 
     def _keep(self, segment: int, obs: Observation) -> None:
         self.observations[segment] = obs
-        self.history.setdefault(segment, []).append(Capture(self._t, obs))
+        # records use the downsampled cloud only: the history drops a dense grasp view's full-resolution
+        # points (10^4-10^5 per view), which would otherwise pile up over a run's attempts
+        lean = replace(obs, raw_points=None, raw_segmentation=None, raw_geoms=None)
+        self.history.setdefault(segment, []).append(Capture(self._t, lean))
 
     def on_candidates(self, event: dict[str, Any], obs: Observation) -> None:
         self._t = int(event.get("t", self._t))
