@@ -61,3 +61,46 @@ def test_load_risk_reads_the_shipped_checkpoint_capped() -> None:
 def test_benchmark_refuses_zero_workers(capsys) -> None:  # type: ignore[no-untyped-def]
     assert main(["benchmark", "--tasks", "boxing", "--methods", "direct_no_sqf", "--workers", "0"]) == 2
     assert "--workers must be at least 1" in capsys.readouterr().err
+
+
+def test_run_takes_a_policy_memory(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    """`safemimic run --memory`: the segments the memory knows use it; bad memories are one-line errors."""
+    import json
+
+    import numpy as np
+
+    from safemimic.memory.dataset import MemoryRecord
+    from safemimic.memory.experiment import ExperimentConfig, train_from_records
+    from safemimic.memory.model import HashEncoder, MemoryConfig
+    from safemimic.memory.train import MemoryTrainConfig
+
+    cloud = np.random.default_rng(0).normal(size=(64, 3)).astype(np.float32)
+    rec = MemoryRecord(
+        cloud,
+        "boxing: reach_for_and_grasp(package)",
+        "grasp",
+        np.r_[0.5, -0.2, 0.65, 1, 0, 0, 0],
+        np.zeros((0, 10)),
+    )
+    cfg = ExperimentConfig(
+        model=MemoryConfig(num_points=16, point_widths=(16,), text_width=8, head_widths=(16,), horizon=2),
+        train=MemoryTrainConfig(steps=2),
+    )
+    train_from_records([rec], HashEncoder(), tmp_path / "m.pt", cfg, progress=False)
+    args = ["run", "--task", "boxing", "--method", "explore_no_sqf", "--seed", "3", "--memory"]
+    assert main([*args, str(tmp_path / "m.pt"), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["memory_segments"] == ["1:reach_for_and_grasp(package)"]
+    for argv, why in (
+        ([*args, str(tmp_path / "absent.pt")], "no such memory checkpoint"),
+        (
+            ["run", "--task", "boxing", "--method", "direct_sqf", "--memory", str(tmp_path / "m.pt")],
+            "serves an explorer",
+        ),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert why in err and len(err.splitlines()) == 1
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    assert main([*args, str(tmp_path / "bad.pt")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

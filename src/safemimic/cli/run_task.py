@@ -23,6 +23,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_safety_arguments(parser)
     parser.add_argument("--trace", type=Path, default=None, help="write the exploration trace (JSON) here")
     parser.add_argument("--rerun", type=Path, default=None, help="write a Rerun recording (.rrd) here")
+    parser.add_argument(
+        "--memory",
+        type=Path,
+        default=None,
+        help="policy memory checkpoint (`safemimic memory train --out DIR`: DIR/memory.pt); the segments it "
+        "knows take their grasp and actions from it (safemimic and explore_no_sqf only)",
+    )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
@@ -45,6 +52,29 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
+    memory = None
+    if args.memory is not None:
+        from safemimic.memory.experiment import EXPLORERS
+        from safemimic.memory.policy import MemoryCheckpointError, PolicyMemory
+
+        if args.method not in EXPLORERS:
+            print(
+                f"safemimic run: --memory serves an explorer ({' or '.join(EXPLORERS)}), not {args.method}",
+                file=sys.stderr,
+            )
+            return 2
+        if not args.memory.is_file():
+            print(
+                f"safemimic run: no such memory checkpoint {args.memory}; train one with "
+                "`safemimic memory train --out DIR` (it writes DIR/memory.pt)",
+                file=sys.stderr,
+            )
+            return 2
+        try:
+            memory = PolicyMemory.load(args.memory, seed=args.seed)
+        except MemoryCheckpointError as exc:
+            print(f"safemimic run: {exc}", file=sys.stderr)
+            return 2
     risk = None
     if args.method in ("safemimic", "direct_sqf", "il_all_safe", "il_successful"):
         try:
@@ -57,6 +87,16 @@ def run(args: argparse.Namespace) -> int:
             print(f"safemimic run: {exc}", file=sys.stderr)
             return 2
     trial = prepare_trial(args.task, args.seed, style=args.style, layout=args.layout)
+    remembered: list[str] = []
+    if memory is not None:
+        from safemimic.exploration.grasp_modes import GraspModeSampler
+        from safemimic.memory.policy import apply_memory
+
+        before = list(trial.goals)
+        trial.goals = apply_memory(
+            trial.goals, memory, trial.robot.observe, task=args.task, snap_to=GraspModeSampler()
+        )
+        remembered = [g.name for g, old in zip(trial.goals, before, strict=True) if g is not old]
     trace = Trace()
     recorder = None
     if args.rerun is not None:
@@ -73,9 +113,15 @@ def run(args: argparse.Namespace) -> int:
     if args.trace is not None:
         trace.save(args.trace)
     if args.json:
-        print(json.dumps(result.to_dict(), indent=2))
+        out = result.to_dict()
+        if memory is not None:
+            out["memory_segments"] = remembered
+        print(json.dumps(out, indent=2))
     else:
         print(f"{args.task} / {args.method} / seed {args.seed}: final success {result.final_success}")
+        if memory is not None:
+            known = ", ".join(remembered) or "no segment of this task (all follow the human)"
+            print(f"  from the memory: {known}")
         for name, ok in zip(result.stage_names, result.stage_success, strict=True):
             print(f"  {'ok ' if ok else '-- '} {name}")
         print(
