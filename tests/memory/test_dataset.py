@@ -188,7 +188,7 @@ def test_records_from_explorer_run_roundtrip(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="no observation was captured"):
         records_from_trace(trace, {}, texts)
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
-    with pytest.raises(ValueError, match="not a readable"):
+    with pytest.raises(ValueError, match=r"not a .npz records file \(not a zip archive\)"):
         load_records(tmp_path / "bad.npz")
 
 

@@ -104,6 +104,13 @@ def test_checkpoint_errors(trained: tuple[Path, np.ndarray], tmp_path: Path) -> 
     bad.write_bytes(path.read_bytes()[:300])
     with pytest.raises(MemoryCheckpointError, match="truncated or corrupt"):
         PolicyMemory.load(bad)
+    np.savez(tmp_path / "records.npz", a=np.zeros(3))  # a zip archive, but of arrays
+    with pytest.raises(MemoryCheckpointError, match="no torch checkpoint in it"):
+        PolicyMemory.load(tmp_path / "records.npz")
+    assert PolicyMemory.load(path.parent).texts == PolicyMemory.load(path).texts  # the --out directory
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(MemoryCheckpointError, match="a directory without memory.pt"):
+        PolicyMemory.load(tmp_path / "empty")
     payload = torch.load(path, weights_only=True)
     payload["model_config"] = dict(payload["model_config"], horizon=5)
     torch.save(payload, tmp_path / "mismatch.pt")

@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         sqf_odds_cap=args.sqf_odds_cap,
         trace=args.out / "trace.json",
         rerun=args.out / "demo.rrd",
+        memory=None,
         json=False,
     )
     code = run_task.run(ns)

@@ -44,7 +44,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("--method", default="safemimic", choices=EXPLORERS, help=METHOD_HELP)
     t.add_argument("--out", type=Path, default=Path("runs/memory"))
     e = sub.add_parser("eval", help="perturbed trials without and with the memory (Fig. 7)")
-    e.add_argument("--memory", type=Path, required=True, help="memory checkpoint (memory train --out)")
+    e.add_argument(
+        "--memory",
+        type=Path,
+        required=True,
+        help="memory checkpoint: DIR/memory.pt of `memory train --out DIR`, or DIR",
+    )
     e.add_argument("--tasks", default="q3", help="comma-separated tasks, or 'q3' (the paper's targets)")
     e.add_argument("--trials", type=int, default=3, help="evaluation trials per task (paper: 3)")
     e.add_argument("--seed", type=int, default=100, help="trial k uses seed + k")
@@ -139,7 +144,10 @@ def _train(args: argparse.Namespace) -> int:
         )
         records += new
         for r in runs:
-            print(f"  {r['task']} seed {r['seed']}: success {r['final_success']}, records {r['records']}")
+            print(
+                f"  {r['task']} seed {r['seed']}: task completed {r['final_success']}; records of the "
+                f"target segments that succeeded: {r['records'] or 'none'}"
+            )
     if not records:
         return _fail("no records to train on: no target segment succeeded; run more --initial-trials")
     args.out.mkdir(parents=True, exist_ok=True)
@@ -174,7 +182,14 @@ def _eval(args: argparse.Namespace) -> int:
     )
     backend = SimBackend(risk, method=args.method)
     rows = evaluate(cfg, backend, memory, args.out, progress=lambda s: print(s, file=sys.stderr))
-    results = write_results(args.out, cfg, rows)
+    run = {
+        "memory": str(args.memory),
+        "memory_metadata": memory.metadata,
+        "method": args.method,
+        "safety_checkpoint": "not used" if args.method == "explore_no_sqf" else str(args.ckpt or "shipped"),
+        "tasks": args.tasks,
+    }
+    results = write_results(args.out, cfg, rows, run=run)
     if args.json:
         print(json.dumps(results["summary"], indent=2))
     else:
@@ -182,7 +197,8 @@ def _eval(args: argparse.Namespace) -> int:
             red = c["reduction"]
             print(
                 f"  {label:36s} explored without {c['without']['mean']}, with {c['with']['mean']}"
-                + ("" if red is None else f"  ({-100 * red:+.0f} %)")
+                + ("" if red is None else f"  (change {-100 * red:+.0f} %)")
+                + f" over {c['paired_trials']} paired trials"
             )
         print(f"wrote {args.out / 'results.json'} and {args.out / 'fig7_memory.png'}")
     return 0

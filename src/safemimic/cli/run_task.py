@@ -27,8 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--memory",
         type=Path,
         default=None,
-        help="policy memory checkpoint (`safemimic memory train --out DIR`: DIR/memory.pt); the segments it "
-        "knows take their grasp and actions from it (safemimic and explore_no_sqf only)",
+        help="policy memory checkpoint (`safemimic memory train --out DIR`: DIR/memory.pt, or DIR); the "
+        "segments it knows take their grasp and actions from it (safemimic and explore_no_sqf only)",
     )
     parser.add_argument("--json", action="store_true", help="print the result as JSON")
 
@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
         )
         return 2
     memory = None
-    if args.memory is not None:
+    memory_path = getattr(args, "memory", None)  # (callers building a Namespace may leave it out)
+    if memory_path is not None:
         from safemimic.memory.experiment import EXPLORERS
         from safemimic.memory.policy import MemoryCheckpointError, PolicyMemory
 
@@ -63,15 +64,8 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             return 2
-        if not args.memory.is_file():
-            print(
-                f"safemimic run: no such memory checkpoint {args.memory}; train one with "
-                "`safemimic memory train --out DIR` (it writes DIR/memory.pt)",
-                file=sys.stderr,
-            )
-            return 2
         try:
-            memory = PolicyMemory.load(args.memory, seed=args.seed)
+            memory = PolicyMemory.load(memory_path, seed=args.seed)
         except MemoryCheckpointError as exc:
             print(f"safemimic run: {exc}", file=sys.stderr)
             return 2

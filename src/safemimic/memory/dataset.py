@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import re
+import zipfile
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -452,7 +453,12 @@ def load_records(path: str | Path) -> list[MemoryRecord]:
         ValueError: missing, unreadable or foreign file, or inconsistent arrays (what to fix is said)."""
     p = Path(path)
     if not p.is_file():
-        raise ValueError(f"{p}: no such records file; build one with `safemimic memory train --traces ...`")
+        raise ValueError(
+            f"{p}: no such records file; `safemimic memory train --tasks T --out DIR` writes one "
+            "(DIR/records.npz) from initial runs"
+        )
+    if not zipfile.is_zipfile(p):  # an .npz is a zip archive; np.load's own message talks of pickles
+        raise ValueError(f"{p}: not a .npz records file (not a zip archive); give DIR/records.npz of a run")
     try:
         with np.load(p, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}

@@ -60,9 +60,14 @@ class Target:
     ``learn="trajectory"``: the first ``verb`` segment itself (its whole action sequence)."""
 
     task: str
-    label: str
+    label: str  # the plot's label (may hold a line break)
     verb: str
     learn: str
+
+    @property
+    def key(self) -> str:
+        """The target's name in results (the label on one line), e.g. ``"boxing pick"``."""
+        return self.label.replace("\n", " ")
 
 
 Q3_TARGETS: tuple[Target, ...] = (
@@ -416,7 +421,7 @@ def evaluate(
                         rows.append(
                             {
                                 "task": task,
-                                "target": t.label,
+                                "target": t.key,
                                 "seed": seed,
                                 "memory": use,
                                 "error": "no segment",
@@ -428,7 +433,7 @@ def evaluate(
                     rows.append(
                         {
                             "task": task,
-                            "target": t.label,
+                            "target": t.key,
                             "learn": t.learn,
                             "seed": seed,
                             "memory": use,
@@ -471,7 +476,7 @@ def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict
         cell: dict[str, Any] = {"task": t.task, "learn": t.learn}
         by: dict[bool, dict[int, dict[str, Any]]] = {False: {}, True: {}}
         for r in rows:
-            if r["target"] == t.label and "explored" in r:
+            if r["target"] == t.key and "explored" in r:
                 by[bool(r["memory"])][int(r["seed"])] = r
         paired = sorted(
             k
@@ -485,6 +490,7 @@ def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict
                 "trials": len(rs),
                 "explored": [r["explored"] for r in rs],
                 "reached": [r.get("reached") for r in rs],
+                "explored_motion": [r.get("explored_motion") for r in rs],
                 "grasp_executions": [r.get("grasp_executions") for r in rs],
                 "floor": [r.get("floor") for r in rs],
                 "mean": float(np.mean(vals)) if vals else None,
@@ -495,8 +501,10 @@ def summarize(rows: Sequence[dict[str, Any]], targets: Sequence[Target]) -> dict
             }
         cell["paired_trials"] = len(paired)
         a, b = cell["without"]["mean"], cell["with"]["mean"]
+        # reduction = 1 - with / without: positive = fewer actions with memory (the plot and the README
+        # show the change, -reduction: -24 % = 24 % fewer)
         cell["reduction"] = (1.0 - b / a) if a and b is not None else None
-        out[t.label.replace("\n", " ")] = cell
+        out[t.key] = cell
     return out
 
 
@@ -522,15 +530,28 @@ def plot(summary: dict[str, Any], path: Path) -> Path:
             cell = summary[k][key]  # dots: the trials that reached the segment (bars: paired means)
             vals = [v for v, r in zip(cell["explored"], cell["reached"], strict=True) if r is not False]
             ax.scatter(np.full(len(vals), x[i] + off), vals, s=10, color="k", zorder=3)
+    highest = 1.0
     for i, k in enumerate(labels):
+        cells = (summary[k]["without"], summary[k]["with"])
+        top = max([c["mean"] or 0.0 for c in cells] + [max(c["explored"], default=0) for c in cells])
+        highest = max(highest, top)
         r = summary[k]["reduction"]
-        if r is not None:
-            top = max(summary[k]["without"]["mean"] or 0.0, summary[k]["with"]["mean"] or 0.0)
-            ax.text(x[i], top * 1.05 + 0.5, f"{-100 * r:+.0f}%", ha="center", fontsize=8)
+        if summary[k].get("paired_trials") == 0:
+            note = "not reached"
+        elif not cells[1].get("memory_used"):
+            note = "no record"
+        elif r is None:
+            note = ""
+        else:  # the change with memory: -24% = 24 % fewer
+            change = round(-100 * r)
+            note = f"{change:+d}%" if change else "0%"
+        if note:
+            ax.text(x[i], top * 1.04 + 0.5, note, ha="center", fontsize=8)
+    ax.set_ylim(0.0, highest * 1.18 + 1.0)  # room for the labels inside the axes
     ax.set_xticks(x)
     ax.set_xticklabels([k.replace(" ", "\n", 1) for k in labels], fontsize=8)
-    ax.set_ylabel("explored actions")
-    ax.set_title("Exploration with and without policy memory")
+    ax.set_ylabel("explored actions + grasp motions")
+    ax.set_title("Exploration until each target first held, without and with policy memory", fontsize=9)
     ax.legend(fontsize=8)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -544,23 +565,27 @@ def write_results(
     config: ExperimentConfig,
     rows: list[dict[str, Any]],
     initial: list[dict[str, Any]] | None = None,
+    run: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
+    """Write ``out/results.json`` and ``out/fig7_memory.png``. ``run`` says where the figures came from
+    (the memory checkpoint, the method, the safety checkpoint...); it is stored as ``results["run"]``."""
     summary = summarize(rows, config.targets)
-    results = {
-        "config": {
-            "targets": [asdict(t) for t in config.targets],
-            "initial_trials": config.initial_trials,
-            "eval_trials": config.eval_trials,
-            "seed": config.seed,
-            "eval_seed": config.eval_seed,
-            "max_base_offset": config.max_base_offset,
-            "max_base_yaw": config.max_base_yaw,
-            "max_object_offset": config.max_object_offset,
-        },
-        "initial_runs": initial or [],
-        "summary": summary,
-        "trials": rows,
+    cfg: dict[str, Any] = {
+        "targets": [asdict(t) for t in config.targets],
+        "eval_trials": config.eval_trials,
+        "eval_seed": config.eval_seed,
+        "max_base_offset": config.max_base_offset,
+        "max_base_yaw": config.max_base_yaw,
+        "max_object_offset": config.max_object_offset,
+        "sigma": config.sigma,
+        "snap_grasps": config.snap_grasps,
     }
+    if initial:  # the initial runs were made here (not for an eval of an existing memory)
+        cfg.update(initial_trials=config.initial_trials, seed=config.seed)
+    results: dict[str, Any] = {"config": cfg, "run": dict(run or {})}
+    if initial:
+        results["initial_runs"] = initial
+    results.update(summary=summary, trials=rows)
     out.mkdir(parents=True, exist_ok=True)
     (out / "results.json").write_text(json.dumps(results, indent=2))
     plot(summary, out / "fig7_memory.png")

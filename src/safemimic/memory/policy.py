@@ -85,8 +85,9 @@ class PolicyMemory:
 
     @classmethod
     def load_or_none(cls, path: str | Path | None, seed: int = 0) -> PolicyMemory | None:
-        """``None`` where there is no checkpoint file (the explorer then follows the human)."""
-        if path is None or not Path(path).is_file():
+        """``None`` where there is no checkpoint file (the explorer then follows the human); ``path`` may be
+        the file or the directory ``memory train --out`` wrote it to."""
+        if path is None or not (Path(path).is_file() or (Path(path) / "memory.pt").is_file()):
             return None
         return cls.load(path, seed=seed)
 

@@ -39,7 +39,7 @@ from safemimic.safety.checkpoint import atomic_torch_save
 
 CHECKPOINT_FORMAT = "safemimic-policy-memory"
 CHECKPOINT_VERSION = 1
-_RETRAIN = "retrain it with `safemimic memory train --records R.npz --out M.pt`"
+_RETRAIN = "retrain it with `safemimic memory train --records R.npz --out DIR` (it writes DIR/memory.pt)"
 
 
 class MemoryCheckpointError(RuntimeError):
@@ -263,8 +263,22 @@ def load_memory(path: str | Path) -> LoadedMemory:
             current code no longer builds from the stored config.
     """
     p = Path(path)
+    if p.is_dir() and (p / "memory.pt").is_file():
+        p = p / "memory.pt"  # the directory `memory train --out` wrote
     if not p.is_file():
-        raise MemoryCheckpointError(f"{p}: no such memory checkpoint; {_RETRAIN}")
+        where = " (a directory without memory.pt: give DIR/memory.pt)" if p.is_dir() else ""
+        raise MemoryCheckpointError(f"{p}: no such memory checkpoint{where}; {_RETRAIN}")
+    if not zipfile.is_zipfile(p):  # torch.save writes a zip archive
+        raise MemoryCheckpointError(
+            f"{p}: not a memory checkpoint (no torch archive: another kind of file, or truncated or "
+            f"corrupt); give the memory.pt that `safemimic memory train` wrote, or {_RETRAIN}"
+        )
+    with zipfile.ZipFile(p) as z:
+        if not any(n.endswith("data.pkl") for n in z.namelist()):
+            raise MemoryCheckpointError(
+                f"{p}: a zip archive with no torch checkpoint in it (a records .npz?); give the memory.pt "
+                "that `safemimic memory train` wrote next to records.npz"
+            )
     try:
         payload = torch.load(p, map_location="cpu", weights_only=True)
     except (pickle.UnpicklingError, RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as exc:
