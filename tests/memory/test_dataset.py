@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
+from safemimic.exploration.explorer import ExplorationResult
 from safemimic.memory.dataset import (
     Capture,
     SegmentStartRecorder,
@@ -154,8 +155,8 @@ def test_success_undone_later_is_not_a_success_and_bad_inverse_raises() -> None:
         extract_segments(bad)
 
 
-def test_records_from_explorer_run_roundtrip(tmp_path: Path) -> None:
-    """A real Explorer run on the toy: grasp mode 0 fails, mode 1 succeeds; records and counts agree."""
+def toy_grasp_and_lift() -> tuple[ExplorationResult, Trace, SegmentStartRecorder, list[SegmentGoal]]:
+    """A real Explorer run on the toy: grasp mode 0 fails, mode 1 holds, then the lift succeeds."""
     robot = ToyRobot()
     goal = PredicateSuccess(
         {"0:grasp(x)": lambda: robot.held_mode >= 0, "1:lift(x)": lambda: robot.pos[2] >= 0.09}
@@ -169,7 +170,12 @@ def test_records_from_explorer_run_roundtrip(tmp_path: Path) -> None:
     trace = Trace()
     ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, ExplorationConfig(), trace=trace, recorder=rec)
     ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
-    res = ex.run(goals)
+    return ex.run(goals), trace, rec, goals
+
+
+def test_records_from_explorer_run_roundtrip(tmp_path: Path) -> None:
+    """A real Explorer run on the toy: grasp mode 0 fails, mode 1 succeeds; records and counts agree."""
+    res, trace, rec, goals = toy_grasp_and_lift()
     assert res.success and sorted(rec.observations) == [0, 1]
     assert sum(exploration_by_segment(trace).values()) == res.explored_actions
     texts = segment_texts("toy", [g.name for g in goals])
@@ -197,20 +203,8 @@ def test_a_success_undone_later_is_recorded_from_its_own_attempt() -> None:
     with the recorder's history the records are those of the moment it held, with that attempt's cloud."""
     import dataclasses
 
-    robot = ToyRobot()
-    goal = PredicateSuccess(
-        {"0:grasp(x)": lambda: robot.held_mode >= 0, "1:lift(x)": lambda: robot.pos[2] >= 0.09}
-    )
-    goals = [
-        SegmentGoal("0:grasp(x)", "grasping", target_body=7, human_approach=np.array([1.0, 0, 0])),
-        SegmentGoal("1:lift(x)", "manipulation", actions=(Action.ee([0, 0, 0.1]),)),
-    ]
-    rec = SegmentStartRecorder()
-    goals = rec.wrap_goals(goals)
-    trace = Trace()
-    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, ExplorationConfig(), trace=trace, recorder=rec)
-    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
-    assert ex.run(goals).success
+    res, trace, rec, goals = toy_grasp_and_lift()
+    assert res.success
     texts, kinds = segment_texts("toy", [g.name for g in goals]), [g.kind for g in goals]
     held = records_from_trace(trace, rec.observations, texts, kinds=kinds, num_points=16)
     assert [r.kind for r in held] == ["grasp", "motion"]
