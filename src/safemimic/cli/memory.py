@@ -194,12 +194,14 @@ def _eval(args: argparse.Namespace) -> int:
         print(json.dumps(results["summary"], indent=2))
     else:
         for label, c in results["summary"].items():
-            red = c["reduction"]
-            print(
-                f"  {label:36s} explored without {c['without']['mean']}, with {c['with']['mean']}"
-                + ("" if red is None else f"  (change {-100 * red:+.0f} %)")
-                + f" over {c['paired_trials']} paired trials"
-            )
+            red, n = c["reduction"], c["paired_trials"]
+            if not n:
+                print(f"  {label:36s} no trial reached it in both conditions")
+                continue
+            change = 0 if red is None else round(-100 * red)
+            head = f"  {label:36s} explored without {c['without']['mean']:.1f}, with {c['with']['mean']:.1f}"
+            tail = f"change {change:+d} %" if change else "no change"
+            print(f"{head}  ({tail}) over {n} paired trials")
         print(f"wrote {args.out / 'results.json'} and {args.out / 'fig7_memory.png'}")
     return 0
 
