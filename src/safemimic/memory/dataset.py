@@ -15,7 +15,8 @@ from __future__ import annotations
 import json
 import re
 import zipfile
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -104,7 +105,21 @@ class SegmentSuccess:
     times: tuple[int, ...] = ()  # (T,) trace time ``t`` of each action's execute event
 
 
-def extract_segments(trace: Trace | Mapping[str, Any]) -> dict[int, SegmentSuccess]:
+TraceLike = Trace | Mapping[str, Any] | Sequence[Mapping[str, Any]]
+
+
+def trace_events(trace: TraceLike) -> list[Mapping[str, Any]]:
+    """The events of a :class:`Trace`, of a trace dict (``{"events": [...]}``, as saved) or of a list."""
+    if isinstance(trace, Trace):
+        return list(trace.events)
+    if isinstance(trace, Mapping):
+        if "events" not in trace:
+            raise ValueError(f"a trace dict has an 'events' list; got keys {sorted(trace)}")
+        return list(trace["events"])
+    return list(trace)
+
+
+def extract_segments(trace: TraceLike) -> dict[int, SegmentSuccess]:
     """Per segment index: its final success and its surviving actions / grasp.
 
     Walks the execute events like the explorer's stack: a forward execution is pushed; an inverse one
@@ -117,20 +132,47 @@ def extract_segments(trace: Trace | Mapping[str, Any]) -> dict[int, SegmentSucce
         ValueError: the events are inconsistent (an inverse with nothing to undo, or not the inverse of
             the last step), which means the trace is damaged or not from :class:`Explorer`.
     """
-    events = trace.events if isinstance(trace, Trace) else list(trace["events"])
+    ((_, state),) = deque(_replay(trace_events(trace)), maxlen=1)  # the walk's last item: the whole trace
+    return state()
+
+
+def _replay(
+    events: Sequence[Mapping[str, Any]],
+) -> Iterator[tuple[int, Callable[[], dict[int, SegmentSuccess]]]]:
+    """The walk of :func:`extract_segments`, one pass: after each ``segment`` / ``grasp_mode`` event
+    ``k`` it yields ``(k, state)``, where ``state()`` is what :func:`extract_segments` would say of
+    ``events[: k + 1]`` (call it before advancing); then ``(len(events), state)`` for the whole list."""
     stack: list[tuple[int, str, np.ndarray | None, int]] = []  # (segment, kind, action, event t)
     last_motion: dict[int, bool] = {}
     grasp_pose: dict[int, np.ndarray | None] = {}
     grasp_mark: dict[int, int] = {}  # stack length when the holding grasp's close completed
-    for ev in events:
+
+    def state() -> dict[int, SegmentSuccess]:
+        out: dict[int, SegmentSuccess] = {}
+        for i, ok in last_motion.items():
+            kept = [(a, t) for s, k, a, t in stack if s == i and k == "action" and a is not None]
+            out[i] = SegmentSuccess(
+                i,
+                MOTION,
+                ok,
+                actions=np.asarray([a for a, _ in kept]).reshape(-1, 10),
+                times=tuple(int(t) for _, t in kept),
+            )
+        for i, pose in grasp_pose.items():
+            out[i] = SegmentSuccess(i, GRASP, pose is not None and i in grasp_mark, grasp=pose)
+        return dict(sorted(out.items()))
+
+    for n, ev in enumerate(events):
         typ, seg = ev.get("type"), int(ev.get("segment", -1))
         if typ == "grasp_mode":
             ok = ev.get("result") == "holding"
             grasp_pose[seg] = np.asarray(ev["pose"], dtype=np.float64) if ok else None
             if ok:
                 grasp_mark[seg] = len(stack)  # its executions (open, move, approach, close) follow
+            yield n, state
         elif typ == "segment":
             last_motion[seg] = bool(ev.get("success"))
+            yield n, state
         elif typ == "execute":
             action = None if ev.get("action") is None else np.asarray(ev["action"], dtype=np.float64)
             if not ev.get("inverse"):
@@ -155,19 +197,7 @@ def extract_segments(trace: Trace | Mapping[str, Any]) -> dict[int, SegmentSucce
                 if len(stack) <= mark:  # unwound to before the grasp's executions: the grasp was undone
                     grasp_pose[g] = None
                     del grasp_mark[g]
-    out: dict[int, SegmentSuccess] = {}
-    for i, ok in last_motion.items():
-        kept = [(a, t) for s, k, a, t in stack if s == i and k == "action" and a is not None]
-        out[i] = SegmentSuccess(
-            i,
-            MOTION,
-            ok,
-            actions=np.asarray([a for a, _ in kept]).reshape(-1, 10),
-            times=tuple(int(t) for _, t in kept),
-        )
-    for i, pose in grasp_pose.items():
-        out[i] = SegmentSuccess(i, GRASP, pose is not None and i in grasp_mark, grasp=pose)
-    return dict(sorted(out.items()))
+    yield len(events), state
 
 
 def post_grasp_scope(kinds: Sequence[str], grasp_index: int) -> list[int]:
@@ -294,20 +324,6 @@ def _holds(i: int, state: Mapping[int, SegmentSuccess], kinds: Sequence[str] | N
     return True
 
 
-TraceLike = Trace | Mapping[str, Any] | Sequence[Mapping[str, Any]]
-
-
-def trace_events(trace: TraceLike) -> list[Mapping[str, Any]]:
-    """The events of a :class:`Trace`, of a trace dict (``{"events": [...]}``, as saved) or of a list."""
-    if isinstance(trace, Trace):
-        return list(trace.events)
-    if isinstance(trace, Mapping):
-        if "events" not in trace:
-            raise ValueError(f"a trace dict has an 'events' list; got keys {sorted(trace)}")
-        return list(trace["events"])
-    return list(trace)
-
-
 @dataclass(frozen=True)
 class FirstSuccess:
     """The first moment a segment held (see :func:`first_success`)."""
@@ -326,14 +342,14 @@ def first_success(trace: TraceLike, index: int, kinds: Sequence[str] | None = No
     event, whose motions (transit, approach, close) are traced after it; ``events`` then runs to the end
     of those executions."""
     events = trace_events(trace)
-    for k, ev in enumerate(events):
-        if ev.get("type") not in ("segment", "grasp_mode"):
-            continue
-        prefix = events[: k + 1]
-        state = extract_segments({"events": prefix})
+    for k, snapshot in _replay(events):  # one pass: the state after each segment / grasp_mode event
+        if k == len(events):
+            break
+        state = snapshot()
         if _holds(index, state, kinds):
+            prefix = events[: k + 1]
             end = k + 1
-            if ev.get("type") == "grasp_mode":
+            if events[k].get("type") == "grasp_mode":
                 while end < len(events) and events[end].get("type") in ("execute", "look"):
                     end += 1
             seg = state[index]
