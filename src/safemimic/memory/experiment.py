@@ -413,6 +413,10 @@ def evaluate(
                 ]
                 result, trace = backend.run(trial, seed, None)
                 reached = reached_segments(trace)
+                total = int(  # the whole run's cost, the same for every target of the task
+                    sum(exploration_by_segment(trace).values())
+                    + sum(grasp_executions_by_segment(trace).values())
+                )
                 if out is not None:
                     (out / "eval").mkdir(parents=True, exist_ok=True)
                     trace.save(out / "eval" / f"{task}_s{seed}_{'memory' if use else 'human'}.json")
@@ -444,10 +448,7 @@ def evaluate(
                             "grasp_executions": count.grasp,
                             "scope_success": count.success,
                             "floor": count.floor,
-                            "explored_total": int(
-                                sum(exploration_by_segment(trace).values())
-                                + sum(grasp_executions_by_segment(trace).values())
-                            ),
+                            "explored_total": total,
                             "final_success": bool(getattr(result, "final_success", False)),
                             "perturbation": asdict(pert),
                             "object_moved": bool(getattr(trial, "object_moved", False)),
