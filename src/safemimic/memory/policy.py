@@ -28,7 +28,7 @@ from safemimic.memory.model import (
     TextEncoder,
     rot6d_to_matrix,
 )
-from safemimic.memory.train import MemoryCheckpointError, load_memory
+from safemimic.memory.train import MemoryCheckpointError, checkpoint_file, load_memory
 from safemimic.world.action import Action
 from safemimic.world.observation import Observation
 
@@ -87,7 +87,7 @@ class PolicyMemory:
     def load_or_none(cls, path: str | Path | None, seed: int = 0) -> PolicyMemory | None:
         """``None`` where there is no checkpoint file (the explorer then follows the human); ``path`` may be
         the file or the directory ``memory train --out`` wrote it to."""
-        if path is None or not (Path(path).is_file() or (Path(path) / "memory.pt").is_file()):
+        if path is None or not checkpoint_file(path).is_file():
             return None
         return cls.load(path, seed=seed)
 

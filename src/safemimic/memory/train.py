@@ -255,6 +255,12 @@ def _config_from(d: Any, p: Path) -> MemoryConfig:
         raise MemoryCheckpointError(f"{p}: invalid model_config ({exc}); {_RETRAIN}") from exc
 
 
+def checkpoint_file(path: str | Path) -> Path:
+    """``path`` itself, or ``path/memory.pt`` where ``path`` is the directory ``memory train --out`` wrote."""
+    p = Path(path)
+    return p / "memory.pt" if p.is_dir() and (p / "memory.pt").is_file() else p
+
+
 def load_memory(path: str | Path) -> LoadedMemory:
     """Load a checkpoint written by :func:`save_memory` (CPU).
 
@@ -262,9 +268,7 @@ def load_memory(path: str | Path) -> LoadedMemory:
         MemoryCheckpointError: missing, corrupt or foreign file, another format version, or a network the
             current code no longer builds from the stored config.
     """
-    p = Path(path)
-    if p.is_dir() and (p / "memory.pt").is_file():
-        p = p / "memory.pt"  # the directory `memory train --out` wrote
+    p = checkpoint_file(path)
     if not p.is_file():
         where = " (a directory without memory.pt: give DIR/memory.pt)" if p.is_dir() else ""
         raise MemoryCheckpointError(f"{p}: no such memory checkpoint{where}; {_RETRAIN}")
