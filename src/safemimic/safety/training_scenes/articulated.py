@@ -27,6 +27,8 @@ from safemimic.safety.training_scenes.common import (
     TrainingScene,
     add_box,
     choice,
+    pitch_matrix,
+    pitch_quat,
     uniform,
     yaw_matrix,
     yaw_quat,
@@ -90,17 +92,6 @@ class ArticulatedLayout:
     goal_fraction: float  # open: joint >= this fraction of open_limit; close: joint <= it
     direction: str = "open"  # "open" (starts closed) or "close" (starts at start_fraction, pushed shut)
     start_fraction: float = 0.0
-
-
-def pitch_matrix(angle: float) -> np.ndarray:
-    """(3, 3) rotation by ``angle`` rad about +y."""
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
-def pitch_quat(angle: float) -> list[float]:
-    """wxyz quaternion of :func:`pitch_matrix`."""
-    return [float(np.cos(angle / 2)), 0.0, float(np.sin(angle / 2)), 0.0]
 
 
 class ArticulatedScene(TrainingScene):

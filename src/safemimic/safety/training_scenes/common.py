@@ -104,6 +104,17 @@ def yaw_matrix(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def pitch_matrix(angle: float) -> np.ndarray:
+    """(3, 3) rotation by ``angle`` rad about +y."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def pitch_quat(angle: float) -> list[float]:
+    """wxyz quaternion of :func:`pitch_matrix`."""
+    return [float(np.cos(angle / 2)), 0.0, float(np.sin(angle / 2)), 0.0]
+
+
 def add_box(
     body: mujoco.MjsBody,
     name: str,
