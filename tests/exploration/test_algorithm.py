@@ -704,12 +704,26 @@ def test_height_tracking_adds_the_height_error_to_arm_candidates_only() -> None:
     step[0, 0] = 0.05  # an arm step
     step[1, 9] = 1.0  # a gripper command
     step[2, 6] = 0.1  # a base step
-    assert ex._height_tracked(step, 1) is step  # no reference outside a height-matched segment
+    assert ex._path_tracked(step, 1) is step  # no reference outside a height-matched segment
+    robot.pos = np.array([0.0, 0.0, 1.0])
+    ex._set_path_ref((Action.ee([0.02, 0.0, 0.01]), Action.ee([0.0, 0.0, 0.01])), np.array([0.0, 0.0, 1.0]))
     robot.pos = np.array([0.0, 0.0, 0.97])
-    ex._height_ref = (1.0, np.array([0.0, 0.01, 0.02]))  # planned: 1.01 m after one step
-    out = ex._height_tracked(step, 1)
-    assert out[0, 2] == pytest.approx(0.04)  # 1.01 - 0.97
+    out = ex._path_tracked(step, 1)
+    assert out[0, 2] == pytest.approx(0.04)  # planned 1.01 m after one step, at 0.97 m
+    assert out[0, 0] == pytest.approx(0.05)  # x is not tracked here
     np.testing.assert_array_equal(out[1:], step[1:])
+
+
+def test_path_tracking_on_every_axis_adds_the_position_error() -> None:
+    robot = ToyRobot()
+    ex = Explorer(robot, ToyRisk(robot), PredicateSuccess({}), ExplorationConfig())
+    robot.pos = np.array([0.5, -0.2, 0.8])
+    ex._set_path_ref((Action.ee([0.07, 0.02, 0.0]), Action.ee([0.07, 0.02, 0.0])), np.ones(3))
+    robot.pos = np.array([0.5, -0.2, 0.81])  # the first step left out, and 1 cm up
+    step = np.zeros((1, 10))
+    step[0, 0:3] = [0.07, 0.02, 0.0]
+    out = ex._path_tracked(step, 1)
+    np.testing.assert_allclose(out[0, 0:3], [0.14, 0.04, -0.01])  # catches up with the plan
 
 
 def test_carry_height_settings_are_checked() -> None:
@@ -830,3 +844,94 @@ def test_a_step_forward_that_breaks_the_drives_goal_is_undone() -> None:
     assert ex.run([seg]).success
     back = trace.of_type("drive_base")[-1]
     assert back["step"] == "return" and back["undone"] and robot.base[0] < -0.05
+
+
+def _grid(lo: list[float], hi: list[float], n: int = 4) -> np.ndarray:
+    """(n^3, 3) points filling the box ``lo``..``hi``."""
+    axes = [np.linspace(a, b, n) for a, b in zip(lo, hi, strict=True)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+@dataclasses.dataclass
+class _Carrier(ToyRobot):
+    """Holds a 5 cm cube 5 cm under the tool; sees it (body 5), a target box's rim (geom 9) at
+    ``target`` and optionally a wall (geom 10) in the dense view."""
+
+    target: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.6, 0.0, 0.5]))
+    wall: tuple[list[float], list[float]] | None = None
+    show_item: bool = True
+
+    def observe(self, dense: bool = False) -> Any:
+        obs = super().observe(dense)
+        c = self.pos - np.array([0.0, 0.0, 0.05])
+        parts = [(_grid(list(self.target - 0.1), list(self.target + [0.1, 0.1, 0.0])), 8, 9)]
+        if self.show_item:
+            parts.append((_grid(list(c - 0.025), list(c + 0.025)), 5, 4))
+        if self.wall is not None:
+            parts.append((_grid(*self.wall), 8, 10))
+        pts = np.concatenate([p for p, _, _ in parts]).astype(np.float32)
+        seg = np.concatenate([np.full(len(p), b) for p, b, _ in parts]).astype(np.int32)
+        geoms = np.concatenate([np.full(len(p), g) for p, _, g in parts]).astype(np.int32)
+        return dataclasses.replace(obs, raw_points=pts, raw_segmentation=seg, raw_geoms=geoms)
+
+
+def _place(robot: _Carrier, config: ExplorationConfig) -> tuple[bool, Trace]:
+    """A place whose human let go 10 cm above the target's centre after lowering 5 cm; it holds if the
+    item is let go within 2 cm (x, y) of the target's centre."""
+    robot.gripper_closed = True
+    item = lambda: robot.pos - np.array([0.0, 0.0, 0.05])  # noqa: E731
+    goal = PredicateSuccess(
+        {
+            "place": lambda: (
+                not robot.gripper_closed and bool(np.linalg.norm(item()[:2] - robot.target[:2]) < 0.02)
+            )
+        }
+    )
+    seg = SegmentGoal(
+        "place",
+        "manipulation",
+        actions=(Action.ee([0.0, 0.0, -0.05]), Action.open_gripper()),
+        human_place_offset=np.array([0.0, 0.0, 0.1]),
+        carried_body=5,
+        place_ref_geoms=(9,),
+    )
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), goal, config, trace=trace, seed=3)
+    return ex.run([seg]).success, trace
+
+
+def test_a_place_first_moves_the_carried_object_to_the_humans_offset_from_the_target() -> None:
+    robot = _Carrier(pos=np.array([0.4, -0.1, 0.7]))
+    ok, trace = _place(robot, ExplorationConfig(max_segment_attempts=1))
+    assert ok
+    (ev,) = trace.of_type("place_align")
+    np.testing.assert_allclose(ev["dxy"], [0.2, 0.1], atol=1e-6)  # the target's centre less the item's
+    assert ev["steps"] == 3 and ev["rise"] == 0.0  # 0.224 m in steps of at most 8 cm, nothing in the way
+    assert not _place(
+        _Carrier(pos=np.array([0.4, -0.1, 0.7])), ExplorationConfig(place_align=False, max_segment_attempts=1)
+    )[0]
+
+
+def test_the_alignment_rises_over_what_it_would_sweep_and_comes_back_down() -> None:
+    wall = ([0.48, -0.05, 0.3], [0.52, 0.05, 0.67])  # its top 4.5 cm above the item's bottom (0.625 m)
+    robot = _Carrier(pos=np.array([0.4, 0.0, 0.7]), wall=wall)
+    robot.walls = [(np.array(wall[0]), np.array(wall[1]))]
+    ok, trace = _place(robot, ExplorationConfig(max_segment_attempts=1))
+    assert ok and robot.collisions == 0
+    (ev,) = trace.of_type("place_align")
+    assert ev["rise"] == pytest.approx(0.67 + 0.03 - 0.625)  # over the wall with the clearance
+    downs = [e["action"][2] for e in trace.of_type("execute")]
+    assert sum(downs) == pytest.approx(-0.05)  # up and back down: the human's own lowering is left
+
+
+def test_no_alignment_without_the_item_in_view_or_for_a_small_correction() -> None:
+    _, trace = _place(
+        _Carrier(pos=np.array([0.4, -0.1, 0.7]), show_item=False), ExplorationConfig(max_segment_attempts=1)
+    )
+    (ev,) = trace.of_type("place_align")
+    assert ev["skipped"] == "not seen" and ev["points"][0] == 0
+    ok, trace = _place(_Carrier(pos=np.array([0.57, 0.0, 0.7])), ExplorationConfig(max_segment_attempts=1))
+    (ev,) = trace.of_type("place_align")
+    assert ev["skipped"] == "size"  # 3 cm: within the search's own noise
+    with pytest.raises(ValueError, match="place_align_step"):
+        ExplorationConfig(place_align_step=0.0)

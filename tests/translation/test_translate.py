@@ -173,3 +173,24 @@ def test_config_limits() -> None:
         TranslationConfig(max_ee_translation=0.2)
     with pytest.raises(ValueError, match="body_frame"):
         TranslationConfig(body_frame="world")  # type: ignore[arg-type]
+
+
+def test_a_place_keeps_where_the_human_let_go_relative_to_the_target() -> None:
+    from safemimic.demos.generator import record_demo  # noqa: PLC0415
+
+    for task, ref_is_handle in (("boxing", False), ("store_in_drawer", True)):
+        track = record_demo(task, 0)
+        plan = translate(track, parse_track(track))
+        places = [ps for ps in plan.segments if ps.segment.verb is Verb.PLACE]
+        assert len(places) == 1 and all(
+            ps.place_offset_body is None for ps in plan.segments if ps.segment.verb is not Verb.PLACE
+        )
+        off = places[0].place_offset_body
+        assert off is not None and not off.flags.writeable
+        assert places[0].to_dict()["place_offset_body"] == off.tolist()
+        if ref_is_handle:  # the item goes in behind the drawer's handle, seen from where the human stood
+            assert 0.05 < off[0] < 0.4 and abs(off[1]) < 0.2
+        else:  # let go over the box's 22 x 22 cm cavity, around its centre
+            assert np.all(np.abs(off[:2]) < 0.11)
+    with pytest.raises(ValueError, match="place_offset_body"):
+        type(places[0])(places[0].segment, (), places[0].success, place_offset_body=np.zeros(2))

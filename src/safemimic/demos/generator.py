@@ -74,7 +74,7 @@ def _scene_objects(
         if _free_qpos(m, o.body) is None:
             # a static object (an articulated one: its closed state) is detected as a 3-D box: report
             # the centre of its geometry's box
-            centre = _box_centre(m, d, o.body, _GEOM_KEYS.get(o.name, (o.name,)), o.name, o.extents)
+            centre = _box_centre(m, d, o.body, o.name, o.extents)
             if centre is not None:
                 pos[o.name] = centre
         if o.part_geom is not None:
@@ -357,22 +357,27 @@ def _render_keyframes(
 _GEOM_KEYS: dict[str, tuple[str, ...]] = {"sink": ("sink", "basin")}
 
 
-def _box_centre(
+def detector_geoms(
     model: mujoco.MjModel,
-    data: mujoco.MjData,
     body: str,
-    keys: tuple[str, ...],
     name: str,
     extents: tuple[float, float, float],
-) -> np.ndarray | None:
-    """Centre of the world AABB of the box geoms of ``body`` and its children (what an RGB-D detector's
-    3-D box is centred on). A geom called ``name`` that alone has the object's ``extents`` is the
-    object (a whiteboard on its mount); else geoms whose names contain one of ``keys`` if any, else all."""
+    data: mujoco.MjData | None = None,
+) -> list[int]:
+    """Ids of the box geoms an RGB-D detector's 3-D box of object ``name`` covers: a geom called
+    ``name`` that alone has the object's ``extents`` (a whiteboard on its mount); else the box geoms of
+    ``body`` and its children whose names contain one of the object's keys (``_GEOM_KEYS``, default
+    ``name``) if any, else all of them. ``data`` (for the geoms' orientation) defaults to the model's
+    initial state."""
+    if data is None:
+        data = mujoco.MjData(model)
+        mujoco.mj_forward(model, data)
     gid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name)
     if gid >= 0 and model.geom_type[gid] == mujoco.mjtGeom.mjGEOM_BOX:
         size = 2.0 * np.abs(data.geom_xmat[gid].reshape(3, 3)) @ model.geom_size[gid]
         if np.all(np.abs(size - np.asarray(extents)) < 0.02):
-            return data.geom_xpos[gid].copy()
+            return [int(gid)]
+    keys = _GEOM_KEYS.get(name, (name,))
     root = model.body(body).id
     sub = set()
     for i in range(model.nbody):
@@ -383,10 +388,20 @@ def _box_centre(
             sub.add(i)
     geoms = [g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in sub]
     named = [g for g in geoms if any(k in model.geom(g).name for k in keys)]
+    return [g for g in (named or geoms) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX]
+
+
+def _box_centre(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    body: str,
+    name: str,
+    extents: tuple[float, float, float],
+) -> np.ndarray | None:
+    """Centre of the world AABB of the geoms :func:`detector_geoms` picks (what an RGB-D detector's
+    3-D box is centred on)."""
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-    for g in named or geoms:
-        if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_BOX:
-            continue
+    for g in detector_geoms(model, body, name, extents, data):
         half = np.abs(data.geom_xmat[g].reshape(3, 3)) @ model.geom_size[g]
         lo = np.minimum(lo, data.geom_xpos[g] - half)
         hi = np.maximum(hi, data.geom_xpos[g] + half)

@@ -17,7 +17,7 @@ import functools
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -117,6 +117,26 @@ def generic_predicate(verb: str, objects: tuple[str, ...], names: dict[str, Any]
     return None
 
 
+def _place_references(
+    objects: tuple[str, ...], names: dict[str, Any], robot: MujocoRobot
+) -> tuple[int, tuple[int, ...]]:
+    """(carried object's body id, the place target's reference geom ids) as the robot's perception
+    labels them, matching what the track measured (``translation.place_offset``): an articulated
+    target's handle, else the geoms a detector's box of it covers; ``(-1, ())`` if either is unknown."""
+    from safemimic.demos.generator import detector_geoms  # noqa: PLC0415
+
+    item, target = names.get(objects[0]), names.get(objects[-1])
+    if item is None or target is None:
+        return -1, ()
+    m = robot.model
+    geoms: tuple[int, ...]
+    if target.part_geom:
+        geoms = (int(m.geom(target.part_geom).id),)
+    else:
+        geoms = tuple(detector_geoms(m, target.body, target.name, target.extents))
+    return int(m.body(item.body).id), geoms
+
+
 def bind(
     plan: Plan, task: Any, robot: MujocoRobot
 ) -> tuple[list[SegmentGoal], PredicateSuccess, list[int], list[str]]:
@@ -164,6 +184,9 @@ def bind(
                 warnings.append(f"grasp target {objects[0]!r} is not a body the robot can see")
             if ps.human_grasp is not None:
                 approach = np.asarray(ps.human_grasp.approach_direction, dtype=np.float64)
+        carried, ref_geoms = -1, cast(tuple[int, ...], ())
+        if ps.place_offset_body is not None:
+            carried, ref_geoms = _place_references(objects, names, robot)
         goals.append(
             SegmentGoal(
                 name=name,
@@ -176,6 +199,9 @@ def bind(
                 human_grasp_height=(
                     None if ps.human_grasp is None else float(ps.human_grasp.wrist_pose_body[2])
                 ),
+                human_place_offset=None if not ref_geoms else np.asarray(ps.place_offset_body),
+                carried_body=carried,
+                place_ref_geoms=ref_geoms,
             )
         )
     return goals, PredicateSuccess(preds), index, warnings

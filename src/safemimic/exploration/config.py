@@ -29,6 +29,24 @@ class ExplorationConfig:
     carry_height_track: bool = True  # not in the paper: in a segment so raised, every step's candidates
     # also get the tool's height error to the human sequence's height profile added (the search's random
     # walk drifts: shelving seed 100 sank 5 cm on the way in and pushed the item into the board's edge)
+    # Place alignment (ours, not in the paper): a place segment's hand deltas put the object where the
+    # human did only if it starts where the human's was relative to the target. The robot's grasp, pick
+    # and drive leave it elsewhere (seen at the place's start on seeds 100-107: 10-30 cm off in x, y on
+    # boxing's failed seeds, shelving and store_in_drawer). So the segment first moves the carried object,
+    # by SQF-checked steps sampled like the rest, to the human's offset from the target as both are seen
+    # (``Explorer._place_alignment``); ``place_align_min_points`` points of each at least, corrections
+    # from ``place_align_tolerance`` to ``place_align_max`` m, in steps of at most ``place_align_step``.
+    place_align: bool = True
+    place_align_min_points: int = 8
+    place_align_tolerance: float = 0.08  # m
+    place_align_max: float = 0.4  # m
+    place_align_step: float = 0.08  # m, like ``cartesian_step``
+    # The horizontal steps go between a rise and an equal descent where the points they sweep under the
+    # object's top come within this of its bottom (boxing seed 105: the package 17 cm short of the box,
+    # its bottom under the near wall's rim, was pushed into the wall); a rise over ``place_align_max_rise``
+    # gives up the alignment
+    place_align_clearance: float = 0.03  # m
+    place_align_max_rise: float = 0.15  # m
     check_success_every_action: bool = False  # the pseudocode checks success at trajectory ends only; True
     # also checks after every manipulation action and stops as soon as the goal holds (this leaves the arm
     # wherever the goal first held, e.g. a package barely lifted before driving off, so it is off by default)
@@ -186,6 +204,11 @@ class ExplorationConfig:
                 "carry_height_tolerance must be >= 0 and carry_height_step in (0, "
                 f"{MAX_EE_TRANSLATION}] m (one end-effector action), got {self.carry_height_tolerance} "
                 f"and {self.carry_height_step}"
+            )
+        if not 0 < self.place_align_step <= MAX_EE_TRANSLATION or self.place_align_max < 0:
+            raise ValueError(
+                f"place_align_step must be in (0, {MAX_EE_TRANSLATION}] m (one end-effector action) and "
+                f"place_align_max >= 0, got {self.place_align_step} and {self.place_align_max}"
             )
         if self.kinematic_buffer < 0:
             raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")

@@ -70,6 +70,12 @@ class SegmentGoal:
         human_start_height: grasping / manipulation: the human wrist's height (m, above the floor, as
             the robot base frame's z) at the segment's start, or None.
         human_grasp_height: grasping: the human wrist's height at contact onset, or None.
+        human_place_offset: a place: (3,) the human's carried object minus the target's reference point
+            where the human let go, in the robot base frame (m), or None
+            (``PlannedSegment.place_offset_body``).
+        carried_body: a place: id of the carried object as the robot's perception labels it (-1: none).
+        place_ref_geoms: a place: ids of the geoms the target's reference point is seen on (its handle
+            if articulated, else what a detector's box of it covers).
     """
 
     name: str
@@ -82,6 +88,9 @@ class SegmentGoal:
     grasp_prior: Callable[[Any], GraspCandidate | None] | None = None
     human_start_height: float | None = None
     human_grasp_height: float | None = None
+    human_place_offset: np.ndarray | None = None
+    carried_body: int = -1
+    place_ref_geoms: tuple[int, ...] = ()
 
 
 @dataclass
@@ -224,6 +233,7 @@ class Explorer:
         self.success = success
         self.config = config or ExplorationConfig()
         self.rng = np.random.default_rng(seed)
+        self._align_rng = np.random.default_rng([seed, 1])  # place alignment's noise: ``rng`` as without it
         self.trace = trace if trace is not None else Trace()
         self.observer = observer
         # the sampler checks the sweep from where the approach starts: the transit point
@@ -247,7 +257,9 @@ class Explorer:
         self._reach_offset = 0  # set by _reach_grasp: where the next base offset search begins
         self._handle_held = False  # the last grasp segment took a handle (``_hold_mode``)
         self._grasp_heights: tuple[float, float] | None = None  # (robot tool z, human wrist z) at the grasp
-        self._height_ref: tuple[float, np.ndarray] | None = None  # see _height_tracked
+        # (3,) tool position (base frame) at a segment's start, (T+1, 3) where its planned steps put the
+        # tool, (3,) 1 on the axes tracked; see _path_tracked
+        self._path_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._kinematic = KinematicCheck(robot)
 
     # -- primitive steps ----------------------------------------------------------------------------
@@ -385,7 +397,7 @@ class Explorer:
         """Algorithm 1's recursive procedure on the (m, T, 10) samples from step ``t``."""
         if t >= samples.shape[1]:
             return self._succeeded(seg)
-        step = self._height_tracked(samples[:, t], t)  # (m, 10)
+        step = self._path_tracked(samples[:, t], t)  # (m, 10)
         _, first = np.unique(step, axis=0, return_index=True)
         cands = step[np.sort(first)]  # identical candidates (gripper steps) once, sample order kept
         obs = self.robot.observe()
@@ -462,17 +474,45 @@ class Explorer:
         letting go of a handle, backs it out along its approach, ``handle_back_out``). A failed drive
         is retried once from a step back (``drive_back_off``), then undoes the lift, back-out and step
         back with its own steps. A manipulation segment carrying an object first raises it to the
-        human's height (``carry_height_match``). A segment with a policy-memory ``sampler`` samples
-        around the memory's prediction and gets no height matching."""
-        m = self.config.num_samples
-        if seg.sampler is not None:
-            samples = np.asarray(seg.sampler(self.rng, m), dtype=np.float64)
-        else:
-            samples = sample_around(self._height_matched(seg), m, self.config.sigma, self.rng)
+        human's height (``carry_height_match``) and, in a place, first tries moving it to where the
+        human's was relative to the target (``place_align``). A segment with a policy-memory ``sampler``
+        samples around the memory's prediction and gets neither."""
+        m, sigma = self.config.num_samples, self.config.sigma
         try:
+            if seg.sampler is not None:
+                samples = np.asarray(seg.sampler(self.rng, m), dtype=np.float64)
+                return self._explore_samples(seg, samples, after_arm)
+            planned = self._height_matched(seg)  # (the rise steps, then the human's)
+            samples = sample_around(planned, m, sigma, self.rng)
+            k = len(planned) - len(seg.actions)
+            align = self._place_alignment(seg, float(sum(a.ee_translation[2] for a in planned[:k])))
+            if align:
+                # The aligned place first: the same samples with the alignment steps (own noise stream)
+                # after the rise. Where it fails (its steps predicted unsafe, or nothing safe after
+                # them), the same samples without them, as if there were no alignment.
+                steps = sample_around(align, m, sigma, self._align_rng)  # (m, A, 10)
+                aligned = np.concatenate([samples[:, :k], steps, samples[:, k:]], axis=1)
+                plain_ref = self._path_ref
+                # the aligned sequence's whole path is tracked: the lowest-risk picks move less than
+                # planned (boxing seed 106: 7 of the 21 cm forward left out, and the descent hit the wall)
+                self._set_path_ref((*planned[:k], *align, *seg.actions), np.ones(3))
+                mark = len(self.stack)
+                try:
+                    if self._explore_samples(seg, aligned, after_arm):
+                        return True
+                except _Abort:
+                    self.trace.add(
+                        "backtrack",
+                        segment=self._segment,
+                        to="segment",
+                        reason="aligned place: action budget spent",
+                    )
+                    self._unwind(mark)
+                self._path_ref = plain_ref
+                self.trace.add("place_align", segment=self._segment, fallback=True)
             return self._explore_samples(seg, samples, after_arm)
         finally:
-            self._height_ref = None
+            self._path_ref = None
 
     def _explore_samples(self, seg: SegmentGoal, samples: np.ndarray, after_arm: bool) -> bool:
         """``_explore_segment`` on its (m, T, 10) ``samples``."""
@@ -565,7 +605,7 @@ class Explorer:
         a free object in a closed hand, and only upwards: an object held higher than the human's is
         left for the segment to lower (boxing, seed 101: lowering first hit the box's wall). The steps
         are sampled, SQF-checked and undone like the rest; the segment's candidates then follow the
-        human's height profile (``_height_tracked``)."""
+        human's height profile (``_path_tracked``)."""
         c = self.config
         heights = self._grasp_heights
         pose = getattr(self.robot, "ee_pose", None)
@@ -587,25 +627,106 @@ class Explorer:
         self.trace.add("carry_height", segment=self._segment, dz=float(dz), steps=k)
         actions = (*[Action.ee([0.0, 0.0, dz / k]) for _ in range(k)], *seg.actions)
         if c.carry_height_track:
-            steps = np.array([a.ee_translation[2] for a in actions])
-            self._height_ref = (z, np.concatenate([[0.0], np.cumsum(steps)]))
+            self._set_path_ref(actions, np.array([0.0, 0.0, 1.0]))
         return actions
 
-    def _height_tracked(self, step: np.ndarray, t: int) -> np.ndarray:
-        """(m, 10) the candidates of depth ``t`` with the tool's height error to the planned height
-        profile (``_height_ref``: where the human sequence, from the segment's start height, puts the
-        tool after ``t`` steps) added to their vertical translation (``carry_height_track``); arm
-        actions only, clipped to the limits. Unchanged outside a height-matched segment."""
-        ref = self._height_ref
+    def _set_path_ref(self, actions: tuple[Action, ...], axes: np.ndarray) -> None:
+        """``_path_ref``: the tool's position now, where ``actions`` put it step by step, and the (3,)
+        ``axes`` (1 / 0) that ``_path_tracked`` holds to it."""
+        pose = getattr(self.robot, "ee_pose", None)
+        if pose is None:
+            return
+        steps = np.array([a.ee_translation for a in actions]).reshape(-1, 3)  # (T, 3)
+        cum = np.concatenate([np.zeros((1, 3)), np.cumsum(steps, axis=0)])  # (T+1, 3)
+        self._path_ref = (np.asarray(pose()[:3], dtype=np.float64), cum, np.asarray(axes, dtype=np.float64))
+
+    def _place_alignment(self, seg: SegmentGoal, raised: float = 0.0) -> tuple[Action, ...]:
+        """Tool steps that move a carried object so that the segment's actions let it go where the
+        human's was let go relative to the place target (``ExplorationConfig.place_align``), or ``()``;
+        ``raised``: m the steps before these (``carry_height_match``) lift it first.
+
+        Both are seen in the dense view: the carried object's points (``seg.carried_body``) and the
+        target's reference points (``seg.place_ref_geoms``), each as the centre of their box (base
+        frame). Their offset plus the actions' translations (the object moves with the tool) is compared
+        with the human's at the release (``seg.human_place_offset``, body frame ~ base frame). The
+        steps are horizontal (the height is ``carry_height_match``'s), between a rise and an equal
+        descent where anything seen under the object's top along the way (the box's wall) reaches
+        above its bottom less ``place_align_clearance``. Nothing where either is barely seen, the
+        correction is under ``place_align_tolerance`` or over ``place_align_max`` (a misdetection,
+        not a misplacement), or it needs a rise over ``place_align_max_rise``, or no free object is
+        held."""
+        c = self.config
+        if (
+            not c.place_align
+            or seg.kind != MANIPULATION
+            or seg.human_place_offset is None
+            or seg.carried_body < 0
+            or not seg.place_ref_geoms
+            or self._handle_held
+            or not self._gripper_closed()
+        ):
+            return ()
+        obs = self.robot.observe(dense=True)
+        if obs.raw_points is None or obs.raw_segmentation is None or obs.raw_geoms is None:
+            return ()
+        item = obs.raw_points[obs.raw_segmentation == seg.carried_body]  # (P_i, 3) base frame
+        ref = obs.raw_points[np.isin(obs.raw_geoms, np.asarray(seg.place_ref_geoms))]  # (P_r, 3)
+        if len(item) < c.place_align_min_points or len(ref) < c.place_align_min_points:
+            self.trace.add(
+                "place_align", segment=self._segment, skipped="not seen", points=[len(item), len(ref)]
+            )
+            return ()
+
+        def centre(p: np.ndarray) -> np.ndarray:
+            return (p.min(axis=0) + p.max(axis=0)) / 2.0
+
+        moved = np.sum([a.ee_translation for a in seg.actions], axis=0) if seg.actions else np.zeros(3)
+        d = np.asarray(seg.human_place_offset, dtype=np.float64) - (centre(item) - centre(ref)) - moved
+        d[2] = 0.0
+        n = float(np.linalg.norm(d))
+        if n < c.place_align_tolerance or n > c.place_align_max:
+            self.trace.add("place_align", segment=self._segment, skipped="size", dxy=d[:2].tolist())
+            return ()
+        # What the object's box, grown by the clearance, sweeps on its way (an axis-aligned hull of
+        # its start and end), under its top: the highest such point must stay under its bottom.
+        lo, hi = item.min(axis=0), item.max(axis=0)
+        lo[2] += raised
+        hi[2] += raised
+        g = c.place_align_clearance
+        a_lo = np.minimum(lo[:2], lo[:2] + d[:2]) - g
+        a_hi = np.maximum(hi[:2], hi[:2] + d[:2]) + g
+        rest = obs.raw_points[obs.raw_segmentation != seg.carried_body]  # (P, 3)
+        swept = np.all((rest[:, :2] >= a_lo) & (rest[:, :2] <= a_hi), axis=1) & (rest[:, 2] < hi[2])
+        rise = float(rest[swept, 2].max() + g - lo[2]) if np.any(swept) else 0.0
+        rise = max(rise, 0.0)
+        if rise > c.place_align_max_rise:
+            self.trace.add(
+                "place_align", segment=self._segment, skipped="rise", dxy=d[:2].tolist(), rise=rise
+            )
+            return ()
+        k = int(np.ceil(n / c.place_align_step - 1e-9))
+        up = int(np.ceil(rise / c.place_align_step - 1e-9)) if rise > 1e-3 else 0
+        self.trace.add("place_align", segment=self._segment, dxy=d[:2].tolist(), steps=k, rise=rise)
+        vert = [Action.ee([0.0, 0.0, rise / up]) for _ in range(up)]
+        lower = [Action.ee([0.0, 0.0, -rise / up]) for _ in range(up)]
+        return (*vert, *[Action.ee(d / k) for _ in range(k)], *lower)
+
+    def _path_tracked(self, step: np.ndarray, t: int) -> np.ndarray:
+        """(m, 10) the candidates of depth ``t`` with the tool's error to the planned path (``_path_ref``:
+        where the segment's planned sequence, from the segment's start, puts the tool after ``t``
+        steps), on the tracked axes, added to their translation: the height in a height-matched
+        segment (``carry_height_track``), every axis in an aligned place (``place_align``). Arm
+        actions only, clipped to the limits. Unchanged elsewhere."""
+        ref = self._path_ref
         pose = getattr(self.robot, "ee_pose", None)
         if ref is None or pose is None:
             return step
-        err = ref[0] + float(ref[1][t]) - float(pose()[2])
+        err = (ref[0] + ref[1][t] - np.asarray(pose()[:3], dtype=np.float64)) * ref[2]  # (3,)
         arm = np.any(step[:, 0:6] != 0.0, axis=1)
-        if abs(err) < 1e-3 or not np.any(arm):
+        if float(np.linalg.norm(err)) < 1e-3 or not np.any(arm):
             return step
         out = step.copy()
-        out[arm, 2] += err
+        out[arm, 0:3] += err
         for j in np.flatnonzero(arm):
             out[j] = clip_to_limits(out[j])
         return out

@@ -23,6 +23,9 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   manipulation segment whose goal held before the plan's last step (the gripper opened then);
 * ``carry_height``: ``segment``, ``dz`` (m), ``steps``: vertical tool steps put before a manipulation
   segment's actions to bring a carried object to the human's height (``carry_height_match``);
+* ``place_align``: ``segment``, and ``dxy`` (m, base frame) and ``steps``: horizontal tool steps put
+  before a place segment's actions to bring the carried object to the human's offset from the target
+  (``place_align``); or ``skipped`` ("not seen" with ``points``, or "size" with ``dxy``).
 * ``drive_base``: ``segment``, ``step`` (``back_off`` | ``return``), ``risks``, ``q_safe``,
   ``executed`` and optionally ``sensed`` / ``kinematic`` (as ``drive_hand``), ``undone`` (the return
   broke the drive's goal): the base's step back before retrying a failed drive and its step forward
@@ -47,6 +50,7 @@ EVENT_TYPES = (
     "drive_hand",
     "release",
     "carry_height",
+    "place_align",
     "drive_base",
 )
 

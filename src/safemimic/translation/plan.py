@@ -109,6 +109,12 @@ class PlannedSegment:
             m, quaternion wxyz) in the body frame B at the segment's first frame: its height is
             measured from the floor like the robot's base frame (the explorer matches a carried
             object's height to it, ``ExplorationConfig.carry_height_match``).
+        place_offset_body: for a place segment, (3,) the carried object's position minus the place
+            target's reference point (its moving part, a drawer's handle, if the target is articulated;
+            else the centre of its detected box) where the human let go (the segment's last frame), in B
+            at the segment's first frame, m (the explorer first moves the robot's carried object so that
+            the segment's actions end at the same offset, ``ExplorationConfig.place_align``). None where
+            the track does not show both.
     """
 
     segment: ParsedSegment
@@ -116,6 +122,7 @@ class PlannedSegment:
     success: SuccessSpec
     human_grasp: HumanGrasp | None = None
     wrist_start_body: np.ndarray | None = None
+    place_offset_body: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.wrist_start_body is not None:
@@ -123,6 +130,11 @@ class PlannedSegment:
             if w.shape != (7,) or not np.all(np.isfinite(w)):
                 raise ValueError(f"wrist_start_body must be 7 finite numbers (xyz + wxyz), got {w!r}")
             object.__setattr__(self, "wrist_start_body", w)
+        if self.place_offset_body is not None:
+            o = _ro(self.place_offset_body)
+            if o.shape != (3,) or not np.all(np.isfinite(o)):
+                raise ValueError(f"place_offset_body must be 3 finite numbers (m), got {o!r}")
+            object.__setattr__(self, "place_offset_body", o)
 
     @property
     def num_actions(self) -> int:
@@ -140,6 +152,7 @@ class PlannedSegment:
         d["success"] = self.success.name
         d["human_grasp"] = None if self.human_grasp is None else self.human_grasp.to_dict()
         d["wrist_start_body"] = None if self.wrist_start_body is None else self.wrist_start_body.tolist()
+        d["place_offset_body"] = None if self.place_offset_body is None else self.place_offset_body.tolist()
         return d
 
 

@@ -13,6 +13,9 @@
   displacement in B and the rotations compose exactly to its rotation.
 * The human grasp (wrist pose at contact onset in B and the object's position in B) is kept.
 * So is the wrist pose in B at each stationary segment's start (its height above the floor).
+* For a place, where the human let the carried object go relative to the place target, in the body
+  frame at the segment's start (:func:`place_offset`; ours, not in the paper): the hand's deltas put
+  the object there only if it starts where the human's did relative to the target.
 """
 
 from __future__ import annotations
@@ -251,6 +254,36 @@ def human_grasp(
     return HumanGrasp(frame=f, object=name, wrist_pose_body=w, object_position_body=obj_b)
 
 
+_PLACE_WINDOW = 5  # frames (at 30 fps, 0.17 s) whose median offset is kept
+
+
+def place_offset(track: HumanTrack, segment: ParsedSegment) -> np.ndarray | None:
+    """(3,) for a place segment ``place X in Y``: X's position minus Y's reference point where the
+    hand lets go (the median over the segment's last ``_PLACE_WINDOW`` frames where both are
+    detected), in the body frame B of the segment's first frame (m; the frame its actions are in: the
+    robot's base does not move in it). Y's reference point is its moving part (a drawer's handle) if Y
+    is articulated and the track has the part, else Y's position (the centre of its detected box).
+    None for other segments or where the track lacks either object."""
+    objects = segment.label.objects
+    if segment.verb is not Verb.PLACE or len(objects) < 2:
+        return None
+    if objects[0] not in track.object_names or objects[-1] not in track.object_names:
+        return None
+    f = min(segment.end_frame, track.num_frames - 1)
+    window = slice(max(segment.start_frame, f - _PLACE_WINDOW + 1), f + 1)  # the last frames: a tracker
+    # drops and jitters (boxing seed 108: the package undetected at the last frame, +-2 cm frame to frame)
+    j = track.object_index(objects[-1])
+    refs = track.object_positions[j, window]
+    if track.object_articulated[j] and track.object_part_positions is not None:
+        refs = track.object_part_positions[j, window]
+    rel = track.object_positions[track.object_index(objects[0]), window] - refs  # (W, 3)
+    rel = rel[np.all(np.isfinite(rel), axis=1)]
+    if rel.shape[0] == 0:
+        return None
+    rel = np.median(rel, axis=0)
+    return rot_z(-float(track.hip[min(segment.start_frame, f), 3]), rel[None])[0]
+
+
 def translate_segment(
     track: HumanTrack,
     segment: ParsedSegment,
@@ -285,6 +318,7 @@ def translate_segment(
         success=SuccessSpec.from_label(segment.label),
         human_grasp=human_grasp(track, segment, view),
         wrist_start_body=wrist_start,
+        place_offset_body=place_offset(track, segment),
     )
 
 
