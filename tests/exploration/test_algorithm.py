@@ -855,83 +855,144 @@ def _grid(lo: list[float], hi: list[float], n: int = 4) -> np.ndarray:
 @dataclasses.dataclass
 class _Carrier(ToyRobot):
     """Holds a 5 cm cube 5 cm under the tool; sees it (body 5), a target box's rim (geom 9) at
-    ``target`` and optionally a wall (geom 10) in the dense view."""
+    ``target`` and optionally a wall (geom 10) in the dense view. A collision is the item's box (not only
+    the tool) entering a wall."""
 
     target: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.6, 0.0, 0.5]))
     wall: tuple[list[float], list[float]] | None = None
     show_item: bool = True
 
+    def __post_init__(self) -> None:
+        if self.wall is not None:
+            self.walls = [(np.array(self.wall[0]), np.array(self.wall[1]))]
+
+    def item(self) -> np.ndarray:
+        return self.pos - np.array([0.0, 0.0, 0.05])
+
+    def act(self, action: Action) -> ActionOutcome:
+        out = super().act(action)
+        c = self.item()
+        if any(bool(np.all(c + 0.025 >= lo) and np.all(c - 0.025 <= hi)) for lo, hi in self.walls):
+            self.collisions += 1
+        return out
+
     def observe(self, dense: bool = False) -> Any:
         obs = super().observe(dense)
-        c = self.pos - np.array([0.0, 0.0, 0.05])
+        c = self.item()
         parts = [(_grid(list(self.target - 0.1), list(self.target + [0.1, 0.1, 0.0])), 8, 9)]
         if self.show_item:
             parts.append((_grid(list(c - 0.025), list(c + 0.025)), 5, 4))
         if self.wall is not None:
-            parts.append((_grid(*self.wall), 8, 10))
+            parts.append((_grid(*self.wall, n=12), 8, 10))  # dense: 4 cm apart, as a wall's face is seen
         pts = np.concatenate([p for p, _, _ in parts]).astype(np.float32)
         seg = np.concatenate([np.full(len(p), b) for p, b, _ in parts]).astype(np.int32)
         geoms = np.concatenate([np.full(len(p), g) for p, _, g in parts]).astype(np.int32)
         return dataclasses.replace(obs, raw_points=pts, raw_segmentation=seg, raw_geoms=geoms)
 
 
-def _place(robot: _Carrier, config: ExplorationConfig) -> tuple[bool, Trace]:
-    """A place whose human let go 10 cm above the target's centre after lowering 5 cm; it holds if the
-    item is let go within 2 cm (x, y) of the target's centre."""
-    robot.gripper_closed = True
-    item = lambda: robot.pos - np.array([0.0, 0.0, 0.05])  # noqa: E731
-    goal = PredicateSuccess(
-        {
-            "place": lambda: (
-                not robot.gripper_closed and bool(np.linalg.norm(item()[:2] - robot.target[:2]) < 0.02)
-            )
-        }
-    )
-    seg = SegmentGoal(
+_HUMAN_OFFSET = np.array([0.03, -0.02, 0.1])  # where the human let go, from the target's centre
+
+
+def _place_segment() -> SegmentGoal:
+    """The human moved 3 cm forward, lowered 5 cm and let go at ``_HUMAN_OFFSET`` from the target."""
+    return SegmentGoal(
         "place",
         "manipulation",
-        actions=(Action.ee([0.0, 0.0, -0.05]), Action.open_gripper()),
-        human_place_offset=np.array([0.0, 0.0, 0.1]),
+        actions=(Action.ee([0.03, 0.0, 0.0]), Action.ee([0.0, 0.0, -0.05]), Action.open_gripper()),
+        human_place_offset=_HUMAN_OFFSET,
         carried_body=5,
         place_ref_geoms=(9,),
     )
+
+
+def _place(robot: _Carrier, config: ExplorationConfig, risk: ToyRisk | None = None) -> tuple[bool, Trace]:
+    """``_place_segment`` with the item held; it holds if the item is let go within 2 cm (x, y) of
+    where the human's was."""
+    robot.gripper_closed = True
+    goal_xy = robot.target[:2] + _HUMAN_OFFSET[:2]
+
+    def placed() -> bool:
+        return not robot.gripper_closed and bool(np.linalg.norm(robot.item()[:2] - goal_xy) < 0.02)
+
     trace = Trace()
-    ex = Explorer(robot, ToyRisk(robot), goal, config, trace=trace, seed=3)
-    return ex.run([seg]).success, trace
+    ex = Explorer(
+        robot, risk or ToyRisk(robot), PredicateSuccess({"place": placed}), config, trace=trace, seed=3
+    )
+    return ex.run([_place_segment()]).success, trace
+
+
+ONE = ExplorationConfig(max_segment_attempts=1)
 
 
 def test_a_place_first_moves_the_carried_object_to_the_humans_offset_from_the_target() -> None:
-    robot = _Carrier(pos=np.array([0.4, -0.1, 0.7]))
-    ok, trace = _place(robot, ExplorationConfig(max_segment_attempts=1))
+    ok, trace = _place(_Carrier(pos=np.array([0.4, -0.1, 0.7])), ONE)
     assert ok
     (ev,) = trace.of_type("place_align")
-    np.testing.assert_allclose(ev["dxy"], [0.2, 0.1], atol=1e-6)  # the target's centre less the item's
+    # the target's centre plus the human's offset, less the item's centre and the 3 cm the actions move
+    np.testing.assert_allclose(ev["dxy"], [0.6 + 0.03 - 0.4 - 0.03, 0.0 - 0.02 + 0.1], atol=1e-6)
     assert ev["steps"] == 3 and ev["rise"] == 0.0  # 0.224 m in steps of at most 8 cm, nothing in the way
-    assert not _place(
-        _Carrier(pos=np.array([0.4, -0.1, 0.7])), ExplorationConfig(place_align=False, max_segment_attempts=1)
-    )[0]
+    off = dataclasses.replace(ONE, place_align=False)
+    assert not _place(_Carrier(pos=np.array([0.4, -0.1, 0.7])), off)[0]
+
+
+WALL = ([0.48, -0.05, 0.3], [0.52, 0.05, 0.67])  # its top 4.5 cm above the item's bottom (0.625 m)
 
 
 def test_the_alignment_rises_over_what_it_would_sweep_and_comes_back_down() -> None:
-    wall = ([0.48, -0.05, 0.3], [0.52, 0.05, 0.67])  # its top 4.5 cm above the item's bottom (0.625 m)
-    robot = _Carrier(pos=np.array([0.4, 0.0, 0.7]), wall=wall)
-    robot.walls = [(np.array(wall[0]), np.array(wall[1]))]
-    ok, trace = _place(robot, ExplorationConfig(max_segment_attempts=1))
+    robot = _Carrier(pos=np.array([0.4, 0.0, 0.7]), wall=WALL)
+    ok, trace = _place(robot, ONE)
     assert ok and robot.collisions == 0
     (ev,) = trace.of_type("place_align")
     assert ev["rise"] == pytest.approx(0.67 + 0.03 - 0.625)  # over the wall with the clearance
-    downs = [e["action"][2] for e in trace.of_type("execute")]
-    assert sum(downs) == pytest.approx(-0.05)  # up and back down: the human's own lowering is left
+    dz = [e["action"][2] for e in trace.of_type("execute")]
+    assert dz[0] > 0 and sum(dz) == pytest.approx(-0.05)  # up first, back down: the human's lowering left
+    low = _Carrier(pos=np.array([0.4, 0.0, 0.7]), wall=WALL)
+    _place(low, dataclasses.replace(ONE, place_align_clearance=0.0, place_align_max_rise=0.0))
+    assert low.collisions > 0  # without the rise the item's box goes through the wall
 
 
-def test_no_alignment_without_the_item_in_view_or_for_a_small_correction() -> None:
+def test_a_wall_taller_than_the_item_raises_it_further_or_is_not_crossed() -> None:
+    tall = ([0.48, -0.05, 0.3], [0.52, 0.05, 0.74])  # above the item's top (0.675 m) too
+    robot = _Carrier(pos=np.array([0.4, 0.0, 0.7]), wall=tall)
+    ok, trace = _place(robot, ONE)
+    (ev,) = trace.of_type("place_align")
+    assert ok and robot.collisions == 0 and ev["rise"] == pytest.approx(0.74 + 0.03 - 0.625)
     _, trace = _place(
-        _Carrier(pos=np.array([0.4, -0.1, 0.7]), show_item=False), ExplorationConfig(max_segment_attempts=1)
+        _Carrier(pos=np.array([0.4, 0.0, 0.7]), wall=tall), dataclasses.replace(ONE, place_align_max_rise=0.1)
     )
+    assert trace.of_type("place_align")[0]["skipped"] == "rise"
+
+
+def test_no_alignment_without_the_item_in_view_or_for_a_correction_out_of_range() -> None:
+    _, trace = _place(_Carrier(pos=np.array([0.4, -0.1, 0.7]), show_item=False), ONE)
     (ev,) = trace.of_type("place_align")
     assert ev["skipped"] == "not seen" and ev["points"][0] == 0
-    ok, trace = _place(_Carrier(pos=np.array([0.57, 0.0, 0.7])), ExplorationConfig(max_segment_attempts=1))
-    (ev,) = trace.of_type("place_align")
-    assert ev["skipped"] == "size"  # 3 cm: within the search's own noise
+    _, trace = _place(_Carrier(pos=np.array([0.6, -0.05, 0.7])), ONE)
+    assert trace.of_type("place_align")[0]["skipped"] == "size"  # 4 cm: within the search's own noise
+    _, trace = _place(_Carrier(pos=np.array([0.0, -0.1, 0.7])), ONE)
+    assert trace.of_type("place_align")[0]["skipped"] == "size"  # 64 cm: a misdetection, not a misplacement
     with pytest.raises(ValueError, match="place_align_step"):
         ExplorationConfig(place_align_step=0.0)
+    with pytest.raises(ValueError, match="place_align_tolerance"):
+        ExplorationConfig(place_align_tolerance=0.0)
+
+
+def test_a_failed_aligned_place_falls_back_to_the_same_samples_unaligned() -> None:
+    class Sideways(ToyRisk):  # the tool may not go 1 cm sideways: the alignment cannot be executed
+        def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
+            out = super().risks(obs, actions)
+            out[np.abs(self.robot.pos[1] + actions[:, 1] + 0.1) > 0.01, 0] = 0.9
+            return out
+
+    runs = []
+    for align in (True, False):
+        robot = _Carrier(pos=np.array([0.4, -0.1, 0.7]))
+        _, trace = _place(robot, dataclasses.replace(ONE, place_align=align), Sideways(robot))
+        runs.append((trace, robot.pos.copy()))
+    (aligned, pos_a), (plain, pos_p) = runs
+    events = aligned.of_type("place_align")
+    assert [e.get("fallback") for e in events] == [None, True]
+    after = [e for e in aligned.of_type("candidates") if e["t"] > events[1]["t"]]
+    # the unaligned samples are the ones drawn without the alignment
+    assert after[0]["candidates"] == plain.of_type("candidates")[0]["candidates"]
+    np.testing.assert_allclose(pos_a, pos_p)  # and both end undone back where they began

@@ -36,6 +36,9 @@ class ExplorationConfig:
     # by SQF-checked steps sampled like the rest, to the human's offset from the target as both are seen
     # (``Explorer._place_alignment``); ``place_align_min_points`` points of each at least, corrections
     # from ``place_align_tolerance`` to ``place_align_max`` m, in steps of at most ``place_align_step``.
+    # Where the aligned sequence fails, the human's unaligned one follows with an action budget of its
+    # own (a place may then take twice ``max_actions_per_mode``). 8 cm: at 3 cm (within the search's own
+    # noise) fill_pot lost its place on development seeds that kept it without the alignment.
     place_align: bool = True
     place_align_min_points: int = 8
     place_align_tolerance: float = 0.08  # m
@@ -205,10 +208,21 @@ class ExplorationConfig:
                 f"{MAX_EE_TRANSLATION}] m (one end-effector action), got {self.carry_height_tolerance} "
                 f"and {self.carry_height_step}"
             )
-        if not 0 < self.place_align_step <= MAX_EE_TRANSLATION or self.place_align_max < 0:
+        if not 0 < self.place_align_step <= MAX_EE_TRANSLATION:
             raise ValueError(
-                f"place_align_step must be in (0, {MAX_EE_TRANSLATION}] m (one end-effector action) and "
-                f"place_align_max >= 0, got {self.place_align_step} and {self.place_align_max}"
+                f"place_align_step must be in (0, {MAX_EE_TRANSLATION}] m (one end-effector action), "
+                f"got {self.place_align_step}"
+            )
+        if not 0 < self.place_align_tolerance <= self.place_align_max:
+            raise ValueError(
+                "place_align_tolerance must be > 0 and <= place_align_max (m), got "
+                f"{self.place_align_tolerance} and {self.place_align_max}"
+            )
+        if self.place_align_min_points < 1 or self.place_align_clearance < 0 or self.place_align_max_rise < 0:
+            raise ValueError(
+                "place_align_min_points must be >= 1, place_align_clearance and place_align_max_rise "
+                f">= 0; got {self.place_align_min_points}, {self.place_align_clearance}, "
+                f"{self.place_align_max_rise}"
             )
         if self.kinematic_buffer < 0:
             raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")

@@ -71,8 +71,9 @@ class SegmentGoal:
             the robot base frame's z) at the segment's start, or None.
         human_grasp_height: grasping: the human wrist's height at contact onset, or None.
         human_place_offset: a place: (3,) the human's carried object minus the target's reference point
-            where the human let go, in the robot base frame (m), or None
-            (``PlannedSegment.place_offset_body``).
+            where the human let go, in the human's body frame at the segment's start (m), taken as the
+            robot's base frame (as every translated hand delta is: the robot faces the way the human
+            did), or None (``PlannedSegment.place_offset_body``).
         carried_body: a place: id of the carried object as the robot's perception labels it (-1: none).
         place_ref_geoms: a place: ids of the geoms the target's reference point is seen on (its handle
             if articulated, else what a detector's box of it covers).
@@ -257,8 +258,8 @@ class Explorer:
         self._reach_offset = 0  # set by _reach_grasp: where the next base offset search begins
         self._handle_held = False  # the last grasp segment took a handle (``_hold_mode``)
         self._grasp_heights: tuple[float, float] | None = None  # (robot tool z, human wrist z) at the grasp
-        # (3,) tool position (base frame) at a segment's start, (T+1, 3) where its planned steps put the
-        # tool, (3,) 1 on the axes tracked; see _path_tracked
+        # (3,) tool position (base frame) at a segment's start, (T+1, 3) the planned steps' cumulative
+        # displacement from there, (3,) 1 on the axes tracked; see _path_tracked
         self._path_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._kinematic = KinematicCheck(robot)
 
@@ -488,8 +489,9 @@ class Explorer:
             align = self._place_alignment(seg, float(sum(a.ee_translation[2] for a in planned[:k])))
             if align:
                 # The aligned place first: the same samples with the alignment steps (own noise stream)
-                # after the rise. Where it fails (its steps predicted unsafe, or nothing safe after
-                # them), the same samples without them, as if there were no alignment.
+                # after the rise. Where it fails (its steps predicted unsafe, nothing safe after them,
+                # or its action budget spent), the same samples without them, with a budget of their
+                # own, from the state the aligned attempt undid its way back to.
                 steps = sample_around(align, m, sigma, self._align_rng)  # (m, A, 10)
                 aligned = np.concatenate([samples[:, :k], steps, samples[:, k:]], axis=1)
                 plain_ref = self._path_ref
@@ -696,9 +698,18 @@ class Explorer:
         a_lo = np.minimum(lo[:2], lo[:2] + d[:2]) - g
         a_hi = np.maximum(hi[:2], hi[:2] + d[:2]) + g
         rest = obs.raw_points[obs.raw_segmentation != seg.carried_body]  # (P, 3)
-        swept = np.all((rest[:, :2] >= a_lo) & (rest[:, :2] <= a_hi), axis=1) & (rest[:, 2] < hi[2])
-        rise = float(rest[swept, 2].max() + g - lo[2]) if np.any(swept) else 0.0
-        rise = max(rise, 0.0)
+        z = rest[np.all((rest[:, :2] >= a_lo) & (rest[:, :2] <= a_hi), axis=1), 2]  # (S,) in the way
+        # Raised by ``rise``, the object spans lo + rise .. hi + rise: whatever is swept under its top
+        # then must stay ``g`` under its bottom. A fixed point: a wall taller than the object raises it
+        # further (until over ``place_align_max_rise``); a ceiling above it counts only once reached.
+        rise = 0.0
+        for _ in range(16):
+            under = z[z < hi[2] + rise]
+            need = max(float(under.max() + g - lo[2]), 0.0) if under.size else 0.0
+            if need <= rise + 1e-6 or need > c.place_align_max_rise:
+                rise = max(rise, need)
+                break
+            rise = need
         if rise > c.place_align_max_rise:
             self.trace.add(
                 "place_align", segment=self._segment, skipped="rise", dxy=d[:2].tolist(), rise=rise

@@ -25,7 +25,9 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   segment's actions to bring a carried object to the human's height (``carry_height_match``);
 * ``place_align``: ``segment``, and ``dxy`` (m, base frame) and ``steps``: horizontal tool steps put
   before a place segment's actions to bring the carried object to the human's offset from the target
-  (``place_align``); or ``skipped`` ("not seen" with ``points``, or "size" with ``dxy``).
+  (``place_align``), with ``rise`` (m, up before them and down after); or ``skipped`` ("not seen" with
+  ``points``, "size" with ``dxy``, "rise" with ``dxy`` and ``rise``); or ``fallback``: the aligned
+  sequence failed and the human's unaligned one follows;
 * ``drive_base``: ``segment``, ``step`` (``back_off`` | ``return``), ``risks``, ``q_safe``,
   ``executed`` and optionally ``sensed`` / ``kinematic`` (as ``drive_hand``), ``undone`` (the return
   broke the drive's goal): the base's step back before retrying a failed drive and its step forward

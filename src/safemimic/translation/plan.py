@@ -111,10 +111,10 @@ class PlannedSegment:
             object's height to it, ``ExplorationConfig.carry_height_match``).
         place_offset_body: for a place segment, (3,) the carried object's position minus the place
             target's reference point (its moving part, a drawer's handle, if the target is articulated;
-            else the centre of its detected box) where the human let go (the segment's last frame), in B
-            at the segment's first frame, m (the explorer first moves the robot's carried object so that
-            the segment's actions end at the same offset, ``ExplorationConfig.place_align``). None where
-            the track does not show both.
+            else the centre of its detected box) where the human let go (the median over the segment's
+            last frames), in B at the segment's first frame, m (the explorer first moves the robot's
+            carried object so that the segment's actions end at the same offset,
+            ``ExplorationConfig.place_align``). None where the track does not show both.
     """
 
     segment: ParsedSegment

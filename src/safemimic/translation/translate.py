@@ -257,13 +257,14 @@ def human_grasp(
 _PLACE_WINDOW = 5  # frames (at 30 fps, 0.17 s) whose median offset is kept
 
 
-def place_offset(track: HumanTrack, segment: ParsedSegment) -> np.ndarray | None:
+def place_offset(track: HumanTrack, segment: ParsedSegment, smoothing_frames: int = 0) -> np.ndarray | None:
     """(3,) for a place segment ``place X in Y``: X's position minus Y's reference point where the
     hand lets go (the median over the segment's last ``_PLACE_WINDOW`` frames where both are
     detected), in the body frame B of the segment's first frame (m; the frame its actions are in: the
-    robot's base does not move in it). Y's reference point is its moving part (a drawer's handle) if Y
-    is articulated and the track has the part, else Y's position (the centre of its detected box).
-    None for other segments or where the track lacks either object."""
+    robot's base does not move in it; its yaw smoothed like the actions' over ``smoothing_frames``).
+    Y's reference point is its moving part (a drawer's handle) if Y is articulated, else Y's position
+    (the centre of its detected box). None for other segments, where the track lacks either object, or
+    an articulated Y's part."""
     objects = segment.label.objects
     if segment.verb is not Verb.PLACE or len(objects) < 2:
         return None
@@ -274,14 +275,17 @@ def place_offset(track: HumanTrack, segment: ParsedSegment) -> np.ndarray | None
     # drops and jitters (boxing seed 108: the package undetected at the last frame, +-2 cm frame to frame)
     j = track.object_index(objects[-1])
     refs = track.object_positions[j, window]
-    if track.object_articulated[j] and track.object_part_positions is not None:
+    if track.object_articulated[j]:
+        if track.object_part_positions is None:
+            return None  # the robot would see the handle: no body position stands in for it
         refs = track.object_part_positions[j, window]
     rel = track.object_positions[track.object_index(objects[0]), window] - refs  # (W, 3)
     rel = rel[np.all(np.isfinite(rel), axis=1)]
     if rel.shape[0] == 0:
         return None
     rel = np.median(rel, axis=0)
-    return rot_z(-float(track.hip[min(segment.start_frame, f), 3]), rel[None])[0]
+    yaw = hip_poses(track, 0, track.num_frames - 1, smoothing_frames)[min(segment.start_frame, f), 2]
+    return rot_z(-float(yaw), rel[None])[0]
 
 
 def translate_segment(
@@ -318,7 +322,7 @@ def translate_segment(
         success=SuccessSpec.from_label(segment.label),
         human_grasp=human_grasp(track, segment, view),
         wrist_start_body=wrist_start,
-        place_offset_body=place_offset(track, segment),
+        place_offset_body=place_offset(track, segment, w),
     )
 
 
