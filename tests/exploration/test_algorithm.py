@@ -975,6 +975,26 @@ def test_no_alignment_without_the_item_in_view_or_for_a_correction_out_of_range(
         ExplorationConfig(place_align_step=0.0)
     with pytest.raises(ValueError, match="place_align_tolerance"):
         ExplorationConfig(place_align_tolerance=0.0)
+    with pytest.raises(ValueError, match="place_align_budget"):
+        ExplorationConfig(place_align_budget=-1)
+
+
+def test_the_aligned_attempt_can_be_given_a_smaller_budget() -> None:
+    class Stuck(ToyRisk):  # nothing is ever placed: each attempt explores until its budget is spent
+        pass
+
+    for budget, want in ((0, 50), (5, 5)):
+        robot = _Carrier(pos=np.array([0.4, -0.1, 0.7]))
+        robot.gripper_closed = True
+        trace = Trace()
+        cfg = dataclasses.replace(ONE, place_align_budget=budget)
+        ex = Explorer(
+            robot, Stuck(robot), PredicateSuccess({"place": lambda: False}), cfg, trace=trace, seed=3
+        )
+        ex.run([_place_segment()])
+        fallback = next(e["t"] for e in trace.of_type("place_align") if e.get("fallback"))
+        explored = [e for e in trace.of_type("execute") if e["t"] < fallback and not e["inverse"]]
+        assert len(explored) <= want and (budget == 0 or len(explored) == want)
 
 
 def test_a_failed_aligned_place_falls_back_to_the_same_samples_unaligned() -> None:

@@ -48,6 +48,7 @@ class ExplorationConfig:
     # object's top come within this of its bottom (boxing seed 105: the package 17 cm short of the box,
     # its bottom under the near wall's rim, was pushed into the wall); a rise over ``place_align_max_rise``
     # gives up the alignment
+    place_align_budget: int = 0  # explored actions the aligned attempt may take (0: max_actions_per_mode)
     place_align_clearance: float = 0.03  # m
     place_align_max_rise: float = 0.15  # m
     check_success_every_action: bool = False  # the pseudocode checks success at trajectory ends only; True
@@ -217,6 +218,10 @@ class ExplorationConfig:
             raise ValueError(
                 "place_align_tolerance must be > 0 and <= place_align_max (m), got "
                 f"{self.place_align_tolerance} and {self.place_align_max}"
+            )
+        if self.place_align_budget < 0:
+            raise ValueError(
+                f"place_align_budget must be >= 0 (0: max_actions_per_mode), got {self.place_align_budget}"
             )
         if self.place_align_min_points < 1 or self.place_align_clearance < 0 or self.place_align_max_rise < 0:
             raise ValueError(

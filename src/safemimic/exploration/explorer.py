@@ -249,6 +249,7 @@ class Explorer:
         self.explored = 0
         self._segment = -1
         self._budget_used = 0
+        self._budget = self.config.max_actions_per_mode  # of the search under way (an aligned place: less)
         self._segment_actions = 0
         # (grasp epoch, state (6,), action (10,)) of every explored action the reflex undid
         self._sensed: list[tuple[int, np.ndarray, np.ndarray]] = []
@@ -437,7 +438,7 @@ class Explorer:
             if self._release_refused(seg, cands[i]):
                 ev_c["candidates"][pos]["release_refused"] = True  # the object is not over its target
                 continue
-            if self._budget_used >= self.config.max_actions_per_mode:
+            if self._budget_used >= self._budget:
                 raise _Abort()
             self.explored += 1
             reads = getattr(self.robot, "joint_state", None)  # a stub robot may have no encoders
@@ -499,6 +500,7 @@ class Explorer:
                 # planned (boxing seed 106: 7 of the 21 cm forward left out, and the descent hit the wall)
                 self._set_path_ref((*planned[:k], *align, *seg.actions), np.ones(3))
                 mark = len(self.stack)
+                self._budget = self.config.place_align_budget or self.config.max_actions_per_mode
                 try:
                     if self._explore_samples(seg, aligned, after_arm):
                         return True
@@ -510,6 +512,8 @@ class Explorer:
                         reason="aligned place: action budget spent",
                     )
                     self._unwind(mark)
+                finally:
+                    self._budget = self.config.max_actions_per_mode
                 self._path_ref = plain_ref
                 self.trace.add("place_align", segment=self._segment, fallback=True)
             return self._explore_samples(seg, samples, after_arm)
