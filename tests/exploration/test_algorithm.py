@@ -980,17 +980,13 @@ def test_no_alignment_without_the_item_in_view_or_for_a_correction_out_of_range(
 
 
 def test_the_aligned_attempt_can_be_given_a_smaller_budget() -> None:
-    class Stuck(ToyRisk):  # nothing is ever placed: each attempt explores until its budget is spent
-        pass
-
     for budget, want in ((0, 50), (5, 5)):
         robot = _Carrier(pos=np.array([0.4, -0.1, 0.7]))
         robot.gripper_closed = True
         trace = Trace()
         cfg = dataclasses.replace(ONE, place_align_budget=budget)
-        ex = Explorer(
-            robot, Stuck(robot), PredicateSuccess({"place": lambda: False}), cfg, trace=trace, seed=3
-        )
+        never = PredicateSuccess({"place": lambda: False})  # each attempt explores until its budget is spent
+        ex = Explorer(robot, ToyRisk(robot), never, cfg, trace=trace, seed=3)
         ex.run([_place_segment()])
         fallback = next(e["t"] for e in trace.of_type("place_align") if e.get("fallback"))
         explored = [e for e in trace.of_type("execute") if e["t"] < fallback and not e["inverse"]]

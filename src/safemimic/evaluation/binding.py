@@ -17,7 +17,7 @@ import functools
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 
@@ -184,9 +184,9 @@ def bind(
                 warnings.append(f"grasp target {objects[0]!r} is not a body the robot can see")
             if ps.human_grasp is not None:
                 approach = np.asarray(ps.human_grasp.approach_direction, dtype=np.float64)
-        carried, ref_geoms = -1, cast(tuple[int, ...], ())
-        if ps.place_offset_body is not None:
-            carried, ref_geoms = _place_references(objects, names, robot)
+        carried, ref_geoms = (
+            _place_references(objects, names, robot) if ps.place_offset_body is not None else (-1, ())
+        )
         goals.append(
             SegmentGoal(
                 name=name,

@@ -284,8 +284,8 @@ def place_offset(track: HumanTrack, segment: ParsedSegment, smoothing_frames: in
     if rel.shape[0] == 0:
         return None
     rel = np.median(rel, axis=0)
-    yaw = hip_poses(track, 0, track.num_frames - 1, smoothing_frames)[min(segment.start_frame, f), 2]
-    return rot_z(-float(yaw), rel[None])[0]
+    s = min(segment.start_frame, f)
+    return rot_z(-float(hip_poses(track, s, s, smoothing_frames)[0, 2]), rel[None])[0]
 
 
 def translate_segment(
