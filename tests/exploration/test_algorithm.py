@@ -320,7 +320,8 @@ def test_the_drive_lift_is_skipped_when_unsafe_and_undone_when_the_drive_fails()
     robot = ToyRobot()
     goal = PredicateSuccess({"work": lambda: True, "drive": lambda: True})
     trace = Trace()
-    res = Explorer(robot, _CeilingRisk(robot), goal, ExplorationConfig(), trace=trace).run([work, drive])
+    cfg = ExplorationConfig(release_back_out=False)  # (the toy's hand is open: it would back out first)
+    res = Explorer(robot, _CeilingRisk(robot), goal, cfg, trace=trace).run([work, drive])
     assert res.success and [(e["step"], e["executed"]) for e in trace.of_type("drive_hand")] == [
         ("lift", False)
     ]
@@ -597,6 +598,53 @@ def test_after_letting_go_of_a_handle_the_hand_backs_out_along_its_approach() ->
     assert not [e for e in trace.of_type("execute") if e["t"] > steps[0]["t"] and e["inverse"]]
 
 
+class _EdgeRisk(ToyRisk):
+    """The toy's risk, plus: an upward hand motion is predicted unsafe while the hand is at x > -0.05
+    (a finger under a counter's edge after letting go)."""
+
+    def risks(self, obs, actions):  # type: ignore[no-untyped-def]
+        out = super().risks(obs, actions)
+        if self.robot.pos[0] > -0.05:
+            out[np.asarray(actions)[:, 2] > 0, 3] = 0.9
+        return out
+
+
+def test_an_open_hand_that_may_not_rise_backs_out_first() -> None:
+    @dataclasses.dataclass
+    class Facing(ToyRobot):  # the tool's approach (z) along the base's +x
+        def ee_pose(self) -> np.ndarray:
+            return np.r_[self.pos, np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]
+
+    for on in (True, False):
+        robot = Facing()
+        goal = PredicateSuccess({"place": lambda: True, "go": lambda: True})
+        segs = [
+            SegmentGoal("place", "manipulation", actions=(Action.ee([0, 0, -0.01]), Action.open_gripper())),
+            SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
+        ]
+        trace = Trace()
+        cfg = ExplorationConfig(sigma=0.0, release_back_out=on)
+        assert Explorer(robot, _EdgeRisk(robot), goal, cfg, trace=trace).run(segs).success
+        steps = [(e["step"], e["executed"]) for e in trace.of_type("drive_hand")]
+        if on:  # refused, backed out, lifted from there, lowered on arrival; the hand stays back
+            assert steps == [("lift", False), ("back_out", True), ("lift", True), ("lower", True)]
+            np.testing.assert_allclose(robot.pos, [-0.12, 0.0, -0.01], atol=1e-9)
+        else:
+            assert steps == [("lift", False)]
+            np.testing.assert_allclose(robot.pos, [0.0, 0.0, -0.01], atol=1e-9)
+    # A closed hand (an object still held) does not back out.
+    robot = Facing()
+    goal = PredicateSuccess({"carry": lambda: True, "go": lambda: True})
+    segs = [
+        SegmentGoal("carry", "manipulation", actions=(Action.close_gripper(), Action.ee([0, 0, -0.01]))),
+        SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
+    ]
+    trace = Trace()
+    ex = Explorer(robot, _EdgeRisk(robot), goal, ExplorationConfig(sigma=0.0), trace=trace)
+    assert ex.run(segs).success
+    assert [e["step"] for e in trace.of_type("drive_hand")] == ["lift"]
+
+
 def test_a_failed_drive_undoes_its_back_out_so_retries_do_not_stack_them() -> None:
     @dataclasses.dataclass
     class Facing(ToyRobot):
@@ -772,6 +820,48 @@ def test_a_drive_blocked_from_its_first_step_steps_back_tries_again_and_returns(
     assert not _sideways(off)[1]
     with pytest.raises(ValueError, match="drive_back_off"):
         ExplorationConfig(drive_back_off=0.5)
+
+
+def test_a_drive_whose_goal_holds_only_once_forward_again_succeeds_from_the_step_back() -> None:
+    """The retry's sequences end with the step forward before their goal check: a short drive whose goal
+    needs the base where the human's drive puts it (not 10 cm back) succeeds from the step back."""
+    robot = _NextToTable()
+    goal = PredicateSuccess({"go": lambda: robot.base[1] >= 0.15 and robot.base[0] > -0.05})
+    seg = SegmentGoal("go", "navigation", actions=(Action.base(0.0, 0.1), Action.base(0.0, 0.1)))
+    trace = Trace()
+    cfg = ExplorationConfig(max_segment_attempts=1)
+    assert Explorer(robot, _TableRisk(robot), goal, cfg, trace=trace, seed=1).run([seg]).success
+    steps = trace.of_type("drive_base")
+    assert [(e["step"], e["executed"]) for e in steps] == [("back_off", True), ("return", True)]
+    assert robot.base[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_step_forward_felt_blocked_is_not_tried_again_in_the_same_retry() -> None:
+    """The step forward that ends each retried sequence is blocked (something now stands where the base
+    stood): the reflex undoes it once, and the retry's other sequences check their goal where they are."""
+
+    @dataclasses.dataclass
+    class Blocked(_NextToTable):
+        returns: int = 0
+
+        def act(self, action: Action) -> ActionOutcome:
+            out = super().act(action)
+            if action.moves_base and action.base_twist[0] > 0.05:  # the step forward
+                self.returns += 1
+                return dataclasses.replace(out, tracking_error=0.05)
+            return out
+
+    robot = Blocked()
+    goal = PredicateSuccess({"go": lambda: robot.base[1] >= 0.19})  # held by no sample but the last
+    seqs = np.zeros((3, 2, 10))
+    seqs[:, :, 7] = 0.09
+    seqs[2, :, 7] = 0.1
+    seg = SegmentGoal("go", "navigation", sampler=lambda rng, m: seqs)
+    trace = Trace()
+    cfg = ExplorationConfig(max_segment_attempts=1)
+    assert Explorer(robot, _TableRisk(robot), goal, cfg, trace=trace, seed=1).run([seg]).success
+    assert robot.returns == 1
+    assert robot.base[0] == pytest.approx(-0.1, abs=1e-9)  # it stays back
 
 
 def test_no_step_back_while_the_wrist_feels_the_hand_pushed() -> None:

@@ -120,6 +120,9 @@ class ExplorationConfig:
     drive_back_off_max_ft_bin: int = 1  # only while the wrist's F/T bin is at most this (of 0-5: under a
     # quarter of the limit, a carried object's weight): a hand touching furniture is not dragged along
     handle_back_out: float = 0.12  # m
+    release_back_out: bool = True  # not in the paper: where the drive's hand lift is refused (predicted
+    # unsafe or sensed failing) and the hand is open (it let an object go), the hand backs out
+    # ``handle_back_out`` along its approach (SQF-checked) and the lift is tried again from there
     released_opening: float = 0.08  # m: a gripper opened wider counts as open (fully open: 0.09); a
     # manipulation segment whose goal held before its planned release still releases (not in the paper)
     max_total_actions: int = 400  # hard cap per run, so a hopeless task ends

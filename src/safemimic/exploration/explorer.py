@@ -262,6 +262,8 @@ class Explorer:
         # (3,) tool position (base frame) at a segment's start, (T+1, 3) the planned steps' cumulative
         # displacement from there, (3,) 1 on the axes tracked; see _path_tracked
         self._path_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        # what ends a drive's search instead of its goal check (``_backed_off_retry``: the step forward)
+        self._drive_end: Callable[[SegmentGoal], bool] | None = None
         self._kinematic = KinematicCheck(robot)
 
     # -- primitive steps ----------------------------------------------------------------------------
@@ -398,7 +400,7 @@ class Explorer:
     def _safe_explore(self, samples: np.ndarray, t: int, seg: SegmentGoal) -> bool:
         """Algorithm 1's recursive procedure on the (m, T, 10) samples from step ``t``."""
         if t >= samples.shape[1]:
-            return self._succeeded(seg)
+            return self._succeeded(seg) if self._drive_end is None else self._drive_end(seg)
         step = self._path_tracked(samples[:, t], t)  # (m, 10)
         _, first = np.unique(step, axis=0, return_index=True)
         cands = step[np.sort(first)]  # identical candidates (gripper steps) once, sample order kept
@@ -534,6 +536,14 @@ class Explorer:
                 backed = self._hand_step(back, "back_out")  # stays back after a successful drive
         elif seg.kind == NAVIGATION and after_arm and lift > 0:
             lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
+            if not lifted and self.config.release_back_out and not self._gripper_closed():
+                # an open hand that may not rise (fill_pot seed 100: a finger against the counter's
+                # front edge after letting the saucepan go, F/T 0.81 for the lift, 0.87-0.92 for every
+                # drive) first backs out along its approach, as after letting go of a handle
+                back = self._back_out()
+                if back is not None and self._hand_step(back, "back_out"):
+                    backed = True
+                    lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
         stepped = False
         if not ok and seg.kind == NAVIGATION and self.config.drive_back_off > 0:
@@ -565,24 +575,41 @@ class Explorer:
 
     def _backed_off_retry(self, samples: np.ndarray, seg: SegmentGoal, yaw0: float) -> tuple[bool, bool]:
         """The base steps ``drive_back_off`` straight back (SQF-checked) and the drive's ``safe_explore``
-        runs again; after a success the base steps the same distance forward along the heading it had
-        when it stepped back (in the present base frame: a turn in the drive is accounted for), if that
-        is predicted safe and the goal still holds there (else that step is undone). Returns (stepped
-        back, drive achieved); the caller unwinds the step back when the retry fails. ``yaw0``: the
-        base's odometry yaw now (rad)."""
+        runs again. Each of its sequences ends with the base stepping the same distance forward along the
+        heading it had when it stepped back (in the present base frame: a turn in the drive is accounted
+        for) where that is predicted safe, and the goal is checked there; where it does not hold there
+        the step is undone (``undone`` in its event) and the goal is checked where the base stood back.
+        So a short drive whose goal holds only once the base is forward again (fill_pot's 29 cm to the
+        faucet) can succeed. A step forward the reflex felt blocked is not tried again in the same retry
+        (fill_pot seed 105: the hand against the counter, blocked at every sequence's end, 50 unsafe
+        actions). Returns (stepped back, drive achieved); the caller unwinds the step back
+        when the retry fails. ``yaw0``: the base's odometry yaw now (rad)."""
         d = self.config.drive_back_off
         if not self._traced_step(Action.base(-d, 0.0, 0.0), "drive_base", step="back_off"):
             return False, False
-        if not self._safe_explore(samples, 0, seg):
-            return True, False
-        turn = yaw0 - self._base_yaw(self.robot.observe())
-        forward = Action.base(d * np.cos(turn), d * np.sin(turn), 0.0)
-        event = len(self.trace.events)  # _traced_step adds its drive_base event first
-        # "near the goal" may have held only where the base stood back: then the step is undone
-        if self._traced_step(forward, "drive_base", step="return") and not self._succeeded(seg):
-            self._undo_last(count=False)
-            self.trace.events[event]["undone"] = True
-        return True, True
+
+        sensed = [False]  # a step forward felt blocked once is not tried again in this retry
+
+        def forward_then_goal(goal: SegmentGoal) -> bool:
+            if sensed[0]:
+                return self._succeeded(goal)
+            turn = yaw0 - self._base_yaw(self.robot.observe())
+            forward = Action.base(d * np.cos(turn), d * np.sin(turn), 0.0)
+            event = len(self.trace.events)  # _traced_step adds its drive_base event first
+            if self._traced_step(forward, "drive_base", step="return"):
+                if self._succeeded(goal):
+                    return True
+                # "near the goal" may hold only where the base stood back
+                self._undo_last(count=False)
+                self.trace.events[event]["undone"] = True
+            sensed[0] = "sensed" in self.trace.events[event]
+            return self._succeeded(goal)
+
+        self._drive_end = forward_then_goal
+        try:
+            return True, self._safe_explore(samples, 0, seg)
+        finally:
+            self._drive_end = None
 
     @staticmethod
     def _base_yaw(obs: Any) -> float:
