@@ -1053,6 +1053,39 @@ def test_a_wall_taller_than_the_item_raises_it_further_or_is_not_crossed() -> No
     assert trace.of_type("place_align")[0]["skipped"] == "rise"
 
 
+@dataclasses.dataclass
+class _HeadCarrier(_Carrier):
+    """A carrier whose held item is seen only with the head turned to the tool (it hangs beside the
+    default view); the camera sits 1.2 m above the base's origin."""
+
+    pan: float = 0.0
+    looks: list[tuple[float, float | None]] = dataclasses.field(default_factory=list)
+
+    def look(self, pan: float = 0.0, tilt: float | None = None, duration: float = 0.4) -> None:
+        self.pan = pan
+        self.looks.append((pan, tilt))
+
+    def observe(self, dense: bool = False) -> Any:
+        self.show_item = self.pan != 0.0
+        return dataclasses.replace(super().observe(dense), viewpoint=np.array([0.0, 0.0, 1.2]))
+
+
+def test_a_held_object_out_of_view_is_looked_at_for_the_alignment() -> None:
+    robot = _HeadCarrier(pos=np.array([0.4, -0.1, 0.7]))
+    ok, trace = _place(robot, ONE)
+    assert ok
+    (look,) = trace.of_type("look")
+    assert look["reason"] == "held object"
+    assert look["pans"][0] == pytest.approx(np.arctan2(-0.1, 0.4))  # towards the tool
+    assert look["tilt"] == pytest.approx(np.arctan2(0.7 - 1.2, np.hypot(0.4, 0.1)))  # down to it
+    assert robot.looks[-1] == (0.0, None) and robot.pan == 0.0  # back to the default view
+    (ev,) = trace.of_type("place_align")
+    np.testing.assert_allclose(ev["dxy"], [0.6 + 0.03 - 0.4 - 0.03, 0.0 - 0.02 + 0.1], atol=1e-6)
+    off = dataclasses.replace(ONE, place_align_look=False)
+    _, trace = _place(_HeadCarrier(pos=np.array([0.4, -0.1, 0.7])), off)
+    assert not trace.of_type("look") and trace.of_type("place_align")[0]["skipped"] == "not seen"
+
+
 def test_no_alignment_without_the_item_in_view_or_for_a_correction_out_of_range() -> None:
     _, trace = _place(_Carrier(pos=np.array([0.4, -0.1, 0.7]), show_item=False), ONE)
     (ev,) = trace.of_type("place_align")

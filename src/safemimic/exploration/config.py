@@ -51,6 +51,9 @@ class ExplorationConfig:
     place_align_budget: int = 0  # explored actions the aligned attempt may take (0: max_actions_per_mode)
     place_align_clearance: float = 0.03  # m
     place_align_max_rise: float = 0.15  # m
+    place_align_look: bool = True  # ours: where the carried object is barely in the default view (it
+    # hangs beside or under it: boxing seed 114's package, 0 points), the head turns to the tool for a
+    # second view whose points are merged in (trace event look), then back to the default view
     check_success_every_action: bool = False  # the pseudocode checks success at trajectory ends only; True
     # also checks after every manipulation action and stops as soon as the goal holds (this leaves the arm
     # wherever the goal first held, e.g. a package barely lifted before driving off, so it is off by default)

@@ -702,6 +702,10 @@ class Explorer:
         obs = self.robot.observe(dense=True)
         if obs.raw_points is None or obs.raw_segmentation is None or obs.raw_geoms is None:
             return ()
+        if int(np.sum(obs.raw_segmentation == seg.carried_body)) < c.place_align_min_points:
+            obs = self._look_at_hand(obs)  # (boxing seed 114: the package right of the view)
+        if obs.raw_points is None or obs.raw_segmentation is None or obs.raw_geoms is None:
+            return ()
         item = obs.raw_points[obs.raw_segmentation == seg.carried_body]  # (P_i, 3) base frame
         ref = obs.raw_points[np.isin(obs.raw_geoms, np.asarray(seg.place_ref_geoms))]  # (P_r, 3)
         if len(item) < c.place_align_min_points or len(ref) < c.place_align_min_points:
@@ -752,6 +756,37 @@ class Explorer:
         vert = [Action.ee([0.0, 0.0, rise / up]) for _ in range(up)]
         lower = [Action.ee([0.0, 0.0, -rise / up]) for _ in range(up)]
         return (*vert, *[Action.ee(d / k) for _ in range(k)], *lower)
+
+    def _look_at_hand(self, obs: Observation) -> Observation:
+        """``obs`` (dense) with the raw points of a second view, the head turned to the tool (where a
+        held object hangs outside the default view), merged in (both in the base frame); the head then
+        returns to the default view (trace event ``look``). ``obs`` itself for a robot without a pan head
+        or a view without the raw arrays (``ExplorationConfig.place_align_look``)."""
+        look, pose = getattr(self.robot, "look", None), getattr(self.robot, "ee_pose", None)
+        if (
+            not self.config.place_align_look
+            or look is None
+            or pose is None
+            or obs.viewpoint is None
+            or obs.raw_points is None
+            or obs.raw_segmentation is None
+            or obs.raw_geoms is None
+        ):
+            return obs
+        d = np.asarray(pose()[:3], dtype=np.float64) - np.asarray(obs.viewpoint, dtype=np.float64)  # (3,)
+        pan, tilt = float(np.arctan2(d[1], d[0])), float(np.arctan2(d[2], np.hypot(d[0], d[1])))
+        look(pan, tilt)
+        view = self.robot.observe(dense=True)
+        look()
+        self.trace.add("look", segment=self._segment, pans=[pan], tilt=tilt, reason="held object")
+        if view.raw_points is None or view.raw_segmentation is None or view.raw_geoms is None:
+            return obs
+        return dataclasses.replace(
+            obs,
+            raw_points=np.concatenate([obs.raw_points, view.raw_points]),
+            raw_segmentation=np.concatenate([obs.raw_segmentation, view.raw_segmentation]),
+            raw_geoms=np.concatenate([obs.raw_geoms, view.raw_geoms]),
+        )
 
     def _path_tracked(self, step: np.ndarray, t: int) -> np.ndarray:
         """(m, 10) the candidates of depth ``t`` with the tool's error to the planned path (``_path_ref``:

@@ -16,7 +16,8 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   continuation", "sensed failure: ..." for the sensed-failure reflex, ...);
 * ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``;
 * ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment);
-* ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection);
+* ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection), or ``pans``,
+  ``tilt`` and ``reason`` "held object" (the head turned to the tool for a place's alignment);
 * ``drive_hand``: ``segment``, ``step`` (``lift`` before a drive that follows arm work, ``lower`` after
   it), ``risks`` ([K]), ``q_safe``, ``executed`` (False: predicted unsafe, skipped);
 * ``release``: ``segment``, ``risks`` ([K]), ``q_safe``, ``executed``: the planned release of a
