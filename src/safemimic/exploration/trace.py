@@ -19,7 +19,8 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection), or ``pans``,
   ``tilt`` and ``reason`` "held object" (the head turned to the tool for a place's alignment);
 * ``drive_hand``: ``segment``, ``step`` (``lift`` before a drive that follows arm work, ``lower`` after
-  it), ``risks`` ([K]), ``q_safe``, ``executed`` (False: predicted unsafe, skipped);
+  it, ``back_out`` along the approach first after letting go of a handle, or of an object where the
+  lift was refused), ``risks`` ([K]), ``q_safe``, ``executed`` (False: predicted unsafe, skipped);
 * ``release``: ``segment``, ``risks`` ([K]), ``q_safe``, ``executed``: the planned release of a
   manipulation segment whose goal held before the plan's last step (the gripper opened then);
 * ``carry_height``: ``segment``, ``dz`` (m), ``steps``: vertical tool steps put before a manipulation
