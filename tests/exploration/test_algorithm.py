@@ -632,6 +632,16 @@ def test_an_open_hand_that_may_not_rise_backs_out_first() -> None:
         else:
             assert steps == [("lift", False)]
             np.testing.assert_allclose(robot.pos, [0.0, 0.0, -0.01], atol=1e-9)
+    # The drive fails: its lift and back-out are undone with it.
+    robot = Facing()
+    goal = PredicateSuccess({"place": lambda: True, "go": lambda: False})
+    segs = [
+        SegmentGoal("place", "manipulation", actions=(Action.ee([0, 0, -0.01]), Action.open_gripper())),
+        SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
+    ]
+    cfg = ExplorationConfig(sigma=0.0, max_segment_attempts=1)
+    assert not Explorer(robot, _EdgeRisk(robot), goal, cfg, trace=Trace()).run(segs).success
+    np.testing.assert_allclose(robot.pos, [0.0, 0.0, -0.01], atol=1e-9)
     # A closed hand (an object still held) does not back out.
     robot = Facing()
     goal = PredicateSuccess({"carry": lambda: True, "go": lambda: True})
@@ -834,6 +844,21 @@ def test_a_drive_whose_goal_holds_only_once_forward_again_succeeds_from_the_step
     steps = trace.of_type("drive_base")
     assert [(e["step"], e["executed"]) for e in steps] == [("back_off", True), ("return", True)]
     assert robot.base[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_retrys_step_forward_ends_only_the_retrys_own_sequences() -> None:
+    robot = _NextToTable()
+    goal = PredicateSuccess({"go": lambda: robot.base[1] >= 0.15, "on": lambda: robot.base[0] >= 0.05})
+    segs = [
+        SegmentGoal("go", "navigation", actions=(Action.base(0.0, 0.1), Action.base(0.0, 0.1))),
+        SegmentGoal("on", "navigation", actions=(Action.base(0.1, 0.0),)),
+    ]
+    trace = Trace()
+    assert (
+        Explorer(robot, _TableRisk(robot), goal, ExplorationConfig(), trace=trace, seed=1).run(segs).success
+    )
+    steps = trace.of_type("drive_base")
+    assert [e["step"] for e in steps] == ["back_off", "return"] and all(e["segment"] == 0 for e in steps)
 
 
 def test_a_step_forward_felt_blocked_is_not_tried_again_in_the_same_retry() -> None:

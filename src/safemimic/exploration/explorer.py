@@ -475,7 +475,8 @@ class Explorer:
     def _explore_segment(self, seg: SegmentGoal, after_arm: bool = False) -> bool:
         """One segment's ``safe_explore``; ``after_arm``: the arm was used since the last drive (a
         navigation segment then lifts the hand first, see ``ExplorationConfig.drive_hand_lift``, or, after
-        letting go of a handle, backs it out along its approach, ``handle_back_out``). A failed drive
+        letting go of a handle, backs it out along its approach, ``handle_back_out``; an open hand whose
+        lift is refused backs out first, ``release_back_out``). A failed drive
         is retried once from a step back (``drive_back_off``), then undoes the lift, back-out and step
         back with its own steps. A manipulation segment carrying an object first raises it to the
         human's height (``carry_height_match``) and, in a place, first tries moving it to where the
@@ -580,10 +581,12 @@ class Explorer:
         for) where that is predicted safe, and the goal is checked there; where it does not hold there
         the step is undone (``undone`` in its event) and the goal is checked where the base stood back.
         So a short drive whose goal holds only once the base is forward again (fill_pot's 29 cm to the
-        faucet) can succeed. A step forward the reflex felt blocked is not tried again in the same retry
-        (fill_pot seed 105: the hand against the counter, blocked at every sequence's end, 50 unsafe
-        actions). Returns (stepped back, drive achieved); the caller unwinds the step back
-        when the retry fails. ``yaw0``: the base's odometry yaw now (rad)."""
+        faucet) can succeed. A step forward the reflex sensed failing (blocked, F/T or a joint limit) is not
+        tried again in the same retry (fill_pot seed 105: the hand against the counter, blocked at every
+        sequence's end, 50 unsafe actions). The steps forward and their undos are not counted in the
+        segment's action budget (at most two per sequence, which costs at least two counted actions).
+        Returns (stepped back, drive achieved); the caller unwinds the step back when the retry fails.
+        ``yaw0``: the base's odometry yaw now (rad)."""
         d = self.config.drive_back_off
         if not self._traced_step(Action.base(-d, 0.0, 0.0), "drive_base", step="back_off"):
             return False, False
@@ -776,8 +779,10 @@ class Explorer:
         d = np.asarray(pose()[:3], dtype=np.float64) - np.asarray(obs.viewpoint, dtype=np.float64)  # (3,)
         pan, tilt = float(np.arctan2(d[1], d[0])), float(np.arctan2(d[2], np.hypot(d[0], d[1])))
         look(pan, tilt)
-        view = self.robot.observe(dense=True)
-        look()
+        try:
+            view = self.robot.observe(dense=True)
+        finally:
+            look()  # the safety model was trained on the default view
         self.trace.add("look", segment=self._segment, pans=[pan], tilt=tilt, reason="held object")
         if view.raw_points is None or view.raw_segmentation is None or view.raw_geoms is None:
             return obs

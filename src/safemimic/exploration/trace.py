@@ -31,9 +31,10 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   ``points``, "size" with ``dxy``, "rise" with ``dxy`` and ``rise``); or ``fallback``: the aligned
   sequence failed and the human's unaligned one follows;
 * ``drive_base``: ``segment``, ``step`` (``back_off`` | ``return``), ``risks``, ``q_safe``,
-  ``executed`` and optionally ``sensed`` / ``kinematic`` (as ``drive_hand``), ``undone`` (the return
-  broke the drive's goal): the base's step back before retrying a failed drive and its step forward
-  after the retry succeeded (``drive_back_off``).
+  ``executed`` and optionally ``sensed`` / ``kinematic`` (as ``drive_hand``), ``undone`` (the drive's
+  goal did not hold after the return, so it was taken back): the base's step back before retrying a
+  failed drive and its step forward at the end of each of the retry's sequences (``drive_back_off``;
+  several per retry).
 """
 
 from __future__ import annotations
