@@ -191,6 +191,23 @@ def sample_around(actions: tuple[Action, ...], m: int, sigma: float, rng: np.ran
     return out
 
 
+def merged_views(views: list[Observation]) -> Observation:
+    """The first of ``views`` with the raw (dense) points, bodies and geoms of all of them concatenated
+    (all in the base frame: the head turns, the base does not); a raw array is None if any view lacks
+    it."""
+
+    def cat(name: str) -> np.ndarray | None:
+        parts = [getattr(v, name) for v in views]
+        return None if any(p is None for p in parts) else np.concatenate(parts)
+
+    return dataclasses.replace(
+        views[0],
+        raw_points=cat("raw_points"),
+        raw_segmentation=cat("raw_segmentation"),
+        raw_geoms=cat("raw_geoms"),
+    )
+
+
 def _state_key(obs: Any) -> np.ndarray:
     """(6,) where the robot is for the sensed-failure memory: base x, y, yaw and the tool position (base
     frame); zeros for what a (stub) observation does not report."""
@@ -703,9 +720,8 @@ class Explorer:
         ):
             return ()
         obs = self.robot.observe(dense=True)
-        if obs.raw_points is None or obs.raw_segmentation is None or obs.raw_geoms is None:
-            return ()
-        if int(np.sum(obs.raw_segmentation == seg.carried_body)) < c.place_align_min_points:
+        seen = obs.raw_segmentation
+        if seen is not None and int(np.sum(seen == seg.carried_body)) < c.place_align_min_points:
             obs = self._look_at_hand(obs)  # (boxing seed 114: the package right of the view)
         if obs.raw_points is None or obs.raw_segmentation is None or obs.raw_geoms is None:
             return ()
@@ -786,12 +802,7 @@ class Explorer:
         self.trace.add("look", segment=self._segment, pans=[pan], tilt=tilt, reason="held object")
         if view.raw_points is None or view.raw_segmentation is None or view.raw_geoms is None:
             return obs
-        return dataclasses.replace(
-            obs,
-            raw_points=np.concatenate([obs.raw_points, view.raw_points]),
-            raw_segmentation=np.concatenate([obs.raw_segmentation, view.raw_segmentation]),
-            raw_geoms=np.concatenate([obs.raw_geoms, view.raw_geoms]),
-        )
+        return merged_views([obs, view])
 
     def _path_tracked(self, step: np.ndarray, t: int) -> np.ndarray:
         """(m, 10) the candidates of depth ``t`` with the tool's error to the planned path (``_path_ref``:
@@ -920,17 +931,7 @@ class Explorer:
             views.append(self.robot.observe(dense=True))
         look()
         self.trace.add("look", segment=self._segment, pans=list(self.config.look_pans))
-
-        def cat(name: str) -> np.ndarray | None:
-            parts = [getattr(v, name) for v in views]
-            return None if any(p is None for p in parts) else np.concatenate(parts)
-
-        return dataclasses.replace(
-            obs,
-            raw_points=cat("raw_points"),
-            raw_segmentation=cat("raw_segmentation"),
-            raw_geoms=cat("raw_geoms"),
-        )
+        return merged_views(views)
 
     @staticmethod
     def _target_points(obs: Observation, seg: SegmentGoal) -> int:
