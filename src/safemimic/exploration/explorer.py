@@ -388,7 +388,7 @@ class Explorer:
         segment's goal would not be reached (``ExplorationConfig.release_check``)."""
         if not (self.config.release_check and seg.kind == MANIPULATION and action[9] > 0):
             return False
-        if self._handle_held or not self._gripper_closed():
+        if not self._holding_free_object():
             return False
         name = ready_name(seg.name)
         knows = getattr(self.success, "knows", None)
@@ -668,8 +668,7 @@ class Explorer:
             or heights is None
             or pose is None
             or seg.human_start_height is None
-            or self._handle_held
-            or not self._gripper_closed()
+            or not self._holding_free_object()
         ):
             return seg.actions
         z = float(pose()[2])
@@ -715,8 +714,7 @@ class Explorer:
             or seg.human_place_offset is None
             or seg.carried_body < 0
             or not seg.place_ref_geoms
-            or self._handle_held
-            or not self._gripper_closed()
+            or not self._holding_free_object()
         ):
             return ()
         obs = self.robot.observe(dense=True)
@@ -837,6 +835,10 @@ class Explorer:
         if not (last.is_gripper and last.gripper_command > 0) or not self._gripper_closed():
             return
         self._traced_step(last, "release")
+
+    def _holding_free_object(self) -> bool:
+        """Whether the hand is closed on a free object (the last grasp took no handle)."""
+        return not self._handle_held and self._gripper_closed()
 
     def _gripper_closed(self) -> bool:
         """Whether the last gripper command still in effect (on the undo stack) closed the gripper; with
