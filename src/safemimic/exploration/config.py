@@ -184,6 +184,19 @@ class ExplorationConfig:
     # is the robot's own kinematics, which the plan predicts, while the learned head sees no joint
     # positions (it scored erase_whiteboard's and shelving's 10 cm hand lifts before a drive 0.95-0.98).
     kinematic_replaces_head: bool = False
+    # Base sweep (ours, not in the paper; exploration/base_sweep.py; off: measured worse, see
+    # docs/exploration.md): a pure base motion with the hand open gets the base-collision head's risk
+    # replaced by 0 where the base's round footprint, carried along the motion's arc, stays
+    # ``base_sweep_clearance`` clear of every seen point from the floor to ``base_sweep_max_height``
+    # (each taken as a column down to the floor), the open hand carried along meets none of them, and
+    # at least ``base_sweep_viewed`` of the swept ground lay in some earlier view's wedge (a map of the
+    # run's views in the odometry frame). The head was the highest risk over epsilon for 61 % of the
+    # filtered base motions on the development trials, while base collisions occurred once in 4,164
+    # actions of exploration without a safety model (unseen grid).
+    base_sweep: bool = False
+    base_sweep_clearance: float = 0.05  # m between the swept footprint (and hand) and the nearest point
+    base_sweep_max_height: float = 1.3  # m; the torso column's top with the lift raised
+    base_sweep_viewed: float = 1.0  # share of the swept ground's 4 cm cells some view looked at
     # Release check (ours, not in the paper): in a manipulation segment, an explored candidate that opens
     # the gripper on a carried object (not a handle) is executed only if the success detector says that
     # letting go now reaches the segment's goal (``success.ready_name``: the object in, or up to 25 cm
@@ -234,6 +247,16 @@ class ExplorationConfig:
                 "place_align_min_points must be >= 1, place_align_clearance and place_align_max_rise "
                 f">= 0; got {self.place_align_min_points}, {self.place_align_clearance}, "
                 f"{self.place_align_max_rise}"
+            )
+        if (
+            self.base_sweep_clearance < 0
+            or self.base_sweep_max_height <= 0
+            or not 0 <= self.base_sweep_viewed <= 1
+        ):
+            raise ValueError(
+                "base_sweep_clearance must be >= 0, base_sweep_max_height > 0 (m) and base_sweep_viewed "
+                f"in [0, 1]; got {self.base_sweep_clearance}, {self.base_sweep_max_height} and "
+                f"{self.base_sweep_viewed}"
             )
         if self.kinematic_buffer < 0:
             raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")

@@ -24,6 +24,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from safemimic.exploration.base_sweep import BaseSweepCheck, SeenMap, swept_hand_hits, swept_region
 from safemimic.exploration.config import ExplorationConfig
 from safemimic.exploration.grasp_modes import (
     GraspCandidate,
@@ -46,6 +47,7 @@ from safemimic.world.action import (
 from safemimic.world.failure_mode import FailureMode
 from safemimic.world.frames import quat_to_matrix
 from safemimic.world.observation import Observation
+from safemimic.world.robot.figures import load_figures
 from safemimic.world.robot.interface import JointState, MotionPlan, Robot
 
 NAVIGATION, GRASPING, MANIPULATION = "navigation", "grasping", "manipulation"
@@ -282,6 +284,16 @@ class Explorer:
         # what ends a drive's search instead of its goal check (``_backed_off_retry``: the step forward)
         self._drive_end: Callable[[SegmentGoal], bool] | None = None
         self._kinematic = KinematicCheck(robot)
+        fig = load_figures()  # TIAGo's footprint and camera (the world's robot; see base_sweep.py)
+        self._sweep = BaseSweepCheck(
+            radius=fig.base_footprint_radius,
+            clearance=self.config.base_sweep_clearance,
+            view_half_angle=np.pi,  # any direction: the map's viewed cells answer where it may look
+            z_max=self.config.base_sweep_max_height,
+        )
+        self._seen_map = SeenMap(  # every view's points and wedge so far, odometry frame (base_sweep)
+            half_angle=float(np.deg2rad(fig.camera_fov_deg[0])) / 2.0, near=0.3, far=fig.camera_depth_range[1]
+        )
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(
@@ -1120,6 +1132,8 @@ class Explorer:
         risks = np.asarray(self.risk.risks(obs, actions), dtype=np.float64)  # (m, K)
         vetoes = [""] * len(actions)
         c = self.config
+        if c.base_sweep and risks.shape[1] == len(FailureMode):
+            self._base_swept(obs, actions, risks)
         if not (c.kinematic_check and self._kinematic.available) or risks.shape[1] != len(FailureMode):
             return risks, vetoes
         jl = int(FailureMode.JOINT_LIMIT)
@@ -1137,6 +1151,48 @@ class Explorer:
             elif c.kinematic_replaces_head:
                 risks[i, jl] = 0.0
         return risks, vetoes
+
+    def _base_swept(self, obs: Observation, actions: np.ndarray, risks: np.ndarray) -> None:
+        """``base_sweep``: the base-collision column of ``risks`` (m, K) set to 0, in place, for each pure
+        base motion of ``actions`` (m, 10) whose round footprint, carried along the motion's arc, stays
+        ``base_sweep_clearance`` clear of every view's columns so far, whose open hand, carried along
+        and grown by the clearance, meets none of their points, and whose swept ground some view looked
+        at (at least ``base_sweep_viewed`` of its cells; ``base_sweep.py``). The head's risk elsewhere.
+        Only with the hand open: a closed hand holds something whose points it would meet. Pure base
+        motions only: for an arm motion the head's base risk also stands for the arm's contacts
+        (boxing seed 106: read as 0 there, the fingers hit the box's wall 28 times). Every call adds
+        the view to the map."""
+        c = self.config
+        pts = np.asarray(obs.points, dtype=np.float64)[: int(obs.points_valid)]  # (P, 3) base frame
+        odom = getattr(obs, "base_pose", None)
+        if odom is None:
+            return
+        self._seen_map.add(pts, odom)
+        if obs.viewpoint is not None:
+            self._seen_map.mark_viewed(odom, np.asarray(obs.viewpoint)[:2])
+        base = [Action(np.asarray(a, dtype=np.float64)) for a in actions]
+        moving = [i for i, a in enumerate(base) if a.moves_base and not a.moves_arm]
+        if not moving or self._gripper_closed():
+            return
+        seen = self._seen_map.points(odom)  # (P', 3) every view so far, present base frame
+        cols = self._sweep.columns(seen)  # (P'', 2)
+        sc = getattr(self.grasp_sampler, "config", None) or GraspSamplerConfig()  # its hand geometry
+        ee = np.asarray(obs.ee_pose, dtype=np.float64)
+        near = seen[np.linalg.norm(seen[:, :2] - ee[:2], axis=1) < 1.5]  # what the hand may reach
+        r = self._sweep.radius + c.base_sweep_clearance
+
+        def hits(p: np.ndarray, pose: np.ndarray) -> bool:
+            return hand_hits(p, pose, sc, c.base_sweep_clearance)
+
+        bc = int(FailureMode.BASE_COLLISION)
+        for i in moving:
+            tw = base[i].base_twist
+            if (
+                self._sweep.check(cols, base[i]).verdict == "clear"
+                and self._seen_map.viewed_fraction(swept_region(tw, r, ee[:2]), odom) >= c.base_sweep_viewed
+                and not swept_hand_hits(near, ee, tw, hits)
+            ):
+                risks[i, bc] = 0.0
 
     def _q_safe(self, risks: np.ndarray, actions: np.ndarray) -> np.ndarray:
         """(m,) Q_safe of (m, K) per-mode ``risks`` for (m, 10) ``actions``: the max over the modes, except
