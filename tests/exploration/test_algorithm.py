@@ -261,7 +261,8 @@ def test_a_sensed_failure_is_not_repeated_from_the_same_state() -> None:
         goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[1] >= 0.19})
         seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
         trace = Trace()
-        cfg = ExplorationConfig(remember_sensed_failures=remember)
+        # (the dead-end memory, off here, would skip the second arrival's whole depth as well)
+        cfg = ExplorationConfig(remember_sensed_failures=remember, remember_dead_ends=False)
         res = Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace).run([seg])
         assert res.success
         assert robot.collisions == collisions
@@ -1160,3 +1161,32 @@ def test_a_failed_aligned_place_falls_back_to_the_same_samples_unaligned() -> No
     # the unaligned samples are the ones drawn without the alignment
     assert after[0]["candidates"] == plain.of_type("candidates")[0]["candidates"]
     np.testing.assert_allclose(pos_a, pos_p)  # and both end undone back where they began
+
+
+def test_a_dead_end_reached_again_by_another_branch_is_not_searched_again() -> None:
+    """Depth 2 is reached at the tool's start position by two branches (+0.1 then -0.1, and +0.05 then
+    -0.05); below it the step sideways is safe and everything after it runs into a wall. With the memory
+    the second arrival backs off at once: the step sideways and its undo are saved."""
+    seqs = np.zeros((2, 4, 10))
+    seqs[:, 0, 0] = (0.1, 0.05)
+    seqs[:, 1, 0] = (-0.1, -0.05)
+    seqs[:, 2, 1] = 0.1
+    seqs[:, 3, 0] = 0.3  # into the wall from wherever depth 3 is
+
+    def run(remember: bool) -> tuple[int, Trace]:
+        robot = ToyRobot(walls=[(np.array([0.2, 0.05, -1.0]), np.array([0.4, 0.15, 1.0]))])
+        goal = PredicateSuccess({"reach": lambda: robot.pos[0] >= 1.0})  # never
+        seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs.copy())  # per attempt
+        trace = Trace()
+        cfg = ExplorationConfig(remember_dead_ends=remember)
+        res = Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace).run([seg])
+        assert not res.success and robot.collisions == 0
+        np.testing.assert_allclose(robot.pos, 0.0, atol=1e-12)  # all undone
+        return res.actions_executed, trace
+
+    without, _ = run(False)
+    with_memory, trace = run(True)
+    skipped = [e["reason"] for e in trace.of_type("backtrack")].count("known dead end")
+    attempts = len(trace.of_type("segment"))
+    assert skipped == attempts >= 1  # once per attempt: each attempt's samples are its own
+    assert without - with_memory == 2 * skipped

@@ -150,6 +150,14 @@ class ExplorationConfig:
     # it the recursion re-tried the same drive into the box wall from the same spot after every backtrack
     # (boxing: 24 unsafe actions).
     remember_sensed_failures: bool = True
+    # Dead-end memory (ours, not in the paper): ``safe_explore`` called at depth t of a sample set from a
+    # state within ``sensed_state_tolerance`` of one from which that depth of the same sample set already
+    # failed (every candidate filtered or failed below it), with the same grasp attempt, fails at once
+    # instead of searching the same subtree again (trace: backtrack "known dead end"). Every depth's
+    # candidates are the same m samples, and in a tracked segment (``_path_tracked``) they aim at the same
+    # absolute tool positions, so different branches meet in the same states: shelving seed 100's aligned
+    # place reached its 0.5, -0.39, 1.06 m dead end 5 times in 50 actions.
+    remember_dead_ends: bool = True
     sensed_state_tolerance: float = 0.03
     sensed_action_tolerance: float = 0.03
     blocked_tolerance: float = 0.01  # m (free motions track within 1.3 mm: arm and base, measured)

@@ -219,6 +219,14 @@ def _state_key(obs: Any) -> np.ndarray:
     return np.concatenate([b, tool])
 
 
+def _tool_quat(obs: Any) -> np.ndarray:
+    """(4,) the tool's orientation (wxyz, base frame) in ``obs``; identity where it reports none."""
+    ee = getattr(obs, "ee_pose", None)
+    if ee is None or len(np.asarray(ee).reshape(-1)) < 7:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    return np.asarray(ee, dtype=np.float64).reshape(-1)[3:7]
+
+
 def tie_order(q: np.ndarray, near: np.ndarray, tie: float) -> np.ndarray:
     """Indices of candidates, lowest risk ``q`` (C,) first, where every candidate within ``tie`` of the
     lowest risk left counts as equal and the one ``near`` (C,) the human's action goes first."""
@@ -272,6 +280,9 @@ class Explorer:
         self._segment_actions = 0
         # (grasp epoch, state (6,), action (10,)) of every explored action the reflex undid
         self._sensed: list[tuple[int, np.ndarray, np.ndarray]] = []
+        # (sample set, its depth, grasp epoch, retry's leaf or not, state (6,), tool quaternion (4,) and F/T
+        # bin) of every failed safe_explore
+        self._dead: list[tuple[np.ndarray, int, int, bool, np.ndarray, np.ndarray, int]] = []
         self._grasp_epoch = 0  # grasp attempts so far: a remembered failure holds for one grasp only
         self._sensed_kind = ""  # what the last sensed failure was: "joint_limit", "blocked", "force_torque"
         self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _try_grasp_modes
@@ -430,11 +441,15 @@ class Explorer:
         """Algorithm 1's recursive procedure on the (m, T, 10) samples from step ``t``."""
         if t >= samples.shape[1]:
             return self._succeeded(seg) if self._drive_end is None else self._drive_end(seg)
+        obs = self.robot.observe()
+        state = _state_key(obs)
+        felt = (_tool_quat(obs), int(getattr(obs, "ft_bin", 0)))
+        if self._dead_end(samples, t, state, *felt):
+            self.trace.add("backtrack", segment=self._segment, to="step", reason="known dead end")
+            return False
         step = self._path_tracked(samples[:, t], t)  # (m, 10)
         _, first = np.unique(step, axis=0, return_index=True)
         cands = step[np.sort(first)]  # identical candidates (gripper steps) once, sample order kept
-        obs = self.robot.observe()
-        state = _state_key(obs)
         known = [self._sensed_before(state, c) for c in cands]
         risks, vetoes = self._risks(obs, cands)  # (m, K), m reasons ("" where none)
         q = self._q_safe(risks, cands)
@@ -499,6 +514,37 @@ class Explorer:
                 return True
             self.trace.add("backtrack", segment=self._segment, to="step", reason="no safe continuation")
             self._undo_last()
+        if self.config.remember_dead_ends:
+            self._dead.append((samples, t, self._grasp_epoch, self._drive_end is not None, state, *felt))
+        return False
+
+    def _dead_end(
+        self, samples: np.ndarray, t: int, state: np.ndarray, quat: np.ndarray, ft_bin: int
+    ) -> bool:
+        """Whether depth ``t`` of ``samples`` already failed from a state within ``sensed_state_tolerance``
+        of ``state`` (6,) (m; rad for the tool's turn from ``quat``, wxyz), in the same F/T bin, with this
+        grasp attempt and the same kind of leaf (``remember_dead_ends``)."""
+        c = self.config
+        if not c.remember_dead_ends:
+            return False
+        retry = self._drive_end is not None
+        tol = c.sensed_state_tolerance
+        for seqs, depth, epoch, leaf, s, q, b in self._dead:
+            if (
+                seqs is not samples
+                or depth != t
+                or epoch != self._grasp_epoch
+                or leaf != retry
+                or b != ft_bin
+            ):
+                continue
+            turn = 2.0 * float(np.arccos(min(1.0, abs(float(np.dot(q, quat))))))  # rad between the tools
+            if (
+                np.linalg.norm(s[:3] - state[:3]) <= tol
+                and np.linalg.norm(s[3:] - state[3:]) <= tol
+                and turn <= tol
+            ):
+                return True
         return False
 
     def _explore_segment(self, seg: SegmentGoal, after_arm: bool = False) -> bool:

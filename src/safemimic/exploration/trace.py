@@ -13,7 +13,8 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   sets ``carried_over`` True where every failure only went on from the action before), and ``depth``
   (int) for a candidate chosen by the search at that step (absent for the actions outside it);
 * ``backtrack``: ``segment``, ``to`` (``step`` | ``segment`` | ``grasp``), ``reason`` ("no safe
-  continuation", "sensed failure: ..." for the sensed-failure reflex, ...);
+  continuation", "sensed failure: ..." for the sensed-failure reflex, "known dead end" where the same
+  depth already failed from this state, ...);
 * ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``;
 * ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment);
 * ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection), or ``pans``,
