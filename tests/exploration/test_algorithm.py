@@ -1190,3 +1190,55 @@ def test_a_dead_end_reached_again_by_another_branch_is_not_searched_again() -> N
     attempts = len(trace.of_type("segment"))
     assert skipped == attempts >= 1  # once per attempt: each attempt's samples are its own
     assert without - with_memory == 2 * skipped
+
+
+def _dead_end_skips(trace: Trace) -> int:
+    return [e["reason"] for e in trace.of_type("backtrack")].count("known dead end")
+
+
+def test_the_dead_end_tolerance_decides_whether_a_state_a_few_cm_off_is_searched_again() -> None:
+    """The second sample steps 2.5 cm sideways first, and from there the straight path passes beside the
+    wall the first one hits. Within a 3 cm tolerance (the default) its depth 1 counts as the first one's
+    dead end and the search gives up on it (the trade-off the docs measure); with 1 cm it is searched
+    and the goal found. Without the memory it is found too."""
+    seqs = np.zeros((2, 3, 10))
+    seqs[:, :, 0] = 0.1
+    seqs[1, 0, 1] = 0.025
+    for remember, tol, found in ((False, 0.03, True), (True, 0.01, True), (True, 0.03, False)):
+        robot = ToyRobot(walls=[(np.array([0.25, -0.05, -1.0]), np.array([0.35, 0.01, 1.0]))])
+        goal = PredicateSuccess({"reach": lambda robot=robot: robot.pos[0] >= 0.29})
+        seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs.copy())
+        trace = Trace()
+        cfg = ExplorationConfig(remember_dead_ends=remember, dead_end_tolerance=tol)
+        res = Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace).run([seg])
+        assert res.success is found and robot.collisions == 0
+        assert (_dead_end_skips(trace) > 0) is not found
+    with pytest.raises(ValueError, match="dead_end_tolerance"):
+        ExplorationConfig(dead_end_tolerance=-0.01)
+
+
+def test_the_memory_holds_for_one_search_even_with_one_sample_array_for_everything() -> None:
+    """A sampler that hands back the same array every time (the contract allows it): a segment's second
+    attempt and a second segment search afresh, each from depth 0, instead of failing at once."""
+    seqs = np.zeros((1, 2, 10))
+    seqs[0, 0, 0], seqs[0, 1, 0] = 0.1, -0.1  # out and back: ends where it began
+    robot = ToyRobot()
+    calls = {"b": 0}
+
+    def b_holds() -> bool:  # segment b's goal holds at its second attempt's end
+        calls["b"] += 1
+        return calls["b"] >= 2
+
+    goal = PredicateSuccess({"a": lambda: float(robot.pos[0]) >= 1.0, "b": b_holds})
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), goal, ExplorationConfig(), trace=trace)
+    res = ex.run(
+        [
+            SegmentGoal("b", "manipulation", sampler=lambda rng, m: seqs),
+            SegmentGoal("a", "manipulation", sampler=lambda rng, m: seqs),
+        ]
+    )
+    assert _dead_end_skips(trace) == 0
+    roots = [e for e in trace.of_type("candidates") if e["depth"] == 0]
+    assert len(roots) >= 3  # b twice (it fails once), then a: each search started at its root
+    assert res.segments[0].success

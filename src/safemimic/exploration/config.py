@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from safemimic.world.action import MAX_EE_TRANSLATION
@@ -158,6 +159,11 @@ class ExplorationConfig:
     # absolute tool positions, so different branches meet in the same states: shelving seed 100's aligned
     # place reached its 0.5, -0.39, 1.06 m dead end 5 times in 50 actions.
     remember_dead_ends: bool = True
+    dead_end_tolerance: float = 0.03  # m and rad, the sensed memory's. A later step's candidates are
+    # relative motions except on tracked axes, so a state up to 3 cm off searches a subtree shifted by
+    # that much, which the sampling noise (sigma 0.05) dwarfs; measured tighter on the 73 development
+    # trials: 1 cm 15 / 73 and 6.8 % unsafe, 1 cm off the tracked axes 16 / 73 and 6.8 %, against 16 / 73
+    # and 6.2 % at 3 cm (docs/exploration.md)
     sensed_state_tolerance: float = 0.03
     sensed_action_tolerance: float = 0.03
     blocked_tolerance: float = 0.01  # m (free motions track within 1.3 mm: arm and base, measured)
@@ -256,16 +262,19 @@ class ExplorationConfig:
                 f">= 0; got {self.place_align_min_points}, {self.place_align_clearance}, "
                 f"{self.place_align_max_rise}"
             )
-        if (
-            self.base_sweep_clearance < 0
-            or self.base_sweep_max_height <= 0
-            or not 0 <= self.base_sweep_viewed <= 1
+        if not (
+            self.base_sweep_clearance >= 0
+            and self.base_sweep_max_height > 0.02
+            and 0 <= self.base_sweep_viewed <= 1
+            and math.isfinite(self.base_sweep_clearance + self.base_sweep_max_height)
         ):
             raise ValueError(
-                "base_sweep_clearance must be >= 0, base_sweep_max_height > 0 (m) and base_sweep_viewed "
-                f"in [0, 1]; got {self.base_sweep_clearance}, {self.base_sweep_max_height} and "
-                f"{self.base_sweep_viewed}"
+                "base_sweep_clearance must be >= 0, base_sweep_max_height > 0.02 (m: the floor's points "
+                f"are cropped there) and base_sweep_viewed in [0, 1]; got {self.base_sweep_clearance}, "
+                f"{self.base_sweep_max_height} and {self.base_sweep_viewed}"
             )
+        if not (self.dead_end_tolerance >= 0 and math.isfinite(self.dead_end_tolerance)):
+            raise ValueError(f"dead_end_tolerance must be >= 0 (m, rad), got {self.dead_end_tolerance}")
         if self.kinematic_buffer < 0:
             raise ValueError(f"kinematic_buffer must be >= 0 (rad, m), got {self.kinematic_buffer}")
         if not 0.0 <= self.drive_back_off <= 0.25:

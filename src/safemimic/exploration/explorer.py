@@ -224,7 +224,7 @@ def _tool_quat(obs: Any) -> np.ndarray:
     ee = getattr(obs, "ee_pose", None)
     if ee is None or len(np.asarray(ee).reshape(-1)) < 7:
         return np.array([1.0, 0.0, 0.0, 0.0])
-    return np.asarray(ee, dtype=np.float64).reshape(-1)[3:7]
+    return np.array(np.asarray(ee, dtype=np.float64).reshape(-1)[3:7])  # a copy
 
 
 def tie_order(q: np.ndarray, near: np.ndarray, tie: float) -> np.ndarray:
@@ -280,9 +280,9 @@ class Explorer:
         self._segment_actions = 0
         # (grasp epoch, state (6,), action (10,)) of every explored action the reflex undid
         self._sensed: list[tuple[int, np.ndarray, np.ndarray]] = []
-        # (sample set, its depth, grasp epoch, retry's leaf or not, state (6,), tool quaternion (4,) and F/T
-        # bin) of every failed safe_explore
-        self._dead: list[tuple[np.ndarray, int, int, bool, np.ndarray, np.ndarray, int]] = []
+        # (sample set, its depth, grasp epoch, retry's leaf or not, state (6,), tool quaternion (4,), F/T
+        # bin and gripper opening) of every failed safe_explore of the present search (reset at its start)
+        self._dead: list[tuple[np.ndarray, int, int, bool, np.ndarray, np.ndarray, int, float]] = []
         self._grasp_epoch = 0  # grasp attempts so far: a remembered failure holds for one grasp only
         self._sensed_kind = ""  # what the last sensed failure was: "joint_limit", "blocked", "force_torque"
         self._twin_retry: GraspCandidate | None = None  # set by _execute_grasp, see _try_grasp_modes
@@ -295,16 +295,21 @@ class Explorer:
         # what ends a drive's search instead of its goal check (``_backed_off_retry``: the step forward)
         self._drive_end: Callable[[SegmentGoal], bool] | None = None
         self._kinematic = KinematicCheck(robot)
-        fig = load_figures()  # TIAGo's footprint and camera (the world's robot; see base_sweep.py)
-        self._sweep = BaseSweepCheck(
-            radius=fig.base_footprint_radius,
-            clearance=self.config.base_sweep_clearance,
-            view_half_angle=np.pi,  # any direction: the map's viewed cells answer where it may look
-            z_max=self.config.base_sweep_max_height,
-        )
-        self._seen_map = SeenMap(  # every view's points and wedge so far, odometry frame (base_sweep)
-            half_angle=float(np.deg2rad(fig.camera_fov_deg[0])) / 2.0, near=0.3, far=fig.camera_depth_range[1]
-        )
+        self._sweep: BaseSweepCheck | None = None
+        self._seen_map = SeenMap()
+        if self.config.base_sweep:
+            fig = load_figures()  # TIAGo's footprint and camera (the world's robot; see base_sweep.py)
+            self._sweep = BaseSweepCheck(
+                radius=fig.base_footprint_radius,
+                clearance=self.config.base_sweep_clearance,
+                view_half_angle=np.pi,  # any direction: the map's viewed cells answer where it may look
+                z_max=self.config.base_sweep_max_height,
+            )
+            self._seen_map = SeenMap(  # every view's points and wedge so far, odometry frame
+                half_angle=float(np.deg2rad(fig.camera_fov_deg[0])) / 2.0,
+                near=fig.camera_depth_range[0],
+                far=fig.camera_depth_range[1],
+            )
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(
@@ -443,7 +448,7 @@ class Explorer:
             return self._succeeded(seg) if self._drive_end is None else self._drive_end(seg)
         obs = self.robot.observe()
         state = _state_key(obs)
-        felt = (_tool_quat(obs), int(getattr(obs, "ft_bin", 0)))
+        felt = (_tool_quat(obs), int(getattr(obs, "ft_bin", 0)), float(getattr(obs, "gripper_opening", 0.0)))
         if self._dead_end(samples, t, state, *felt):
             self.trace.add("backtrack", segment=self._segment, to="step", reason="known dead end")
             return False
@@ -519,17 +524,25 @@ class Explorer:
         return False
 
     def _dead_end(
-        self, samples: np.ndarray, t: int, state: np.ndarray, quat: np.ndarray, ft_bin: int
+        self,
+        samples: np.ndarray,
+        t: int,
+        state: np.ndarray,
+        quat: np.ndarray,
+        ft_bin: int,
+        opening: float,
     ) -> bool:
-        """Whether depth ``t`` of ``samples`` already failed from a state within ``sensed_state_tolerance``
-        of ``state`` (6,) (m; rad for the tool's turn from ``quat``, wxyz), in the same F/T bin, with this
-        grasp attempt and the same kind of leaf (``remember_dead_ends``)."""
+        """Whether depth ``t`` of ``samples`` already failed in this search from a state within
+        ``dead_end_tolerance`` of ``state`` (6,) (in one norm over the base's x, y in m and yaw in rad, in
+        another over the tool position in m; the tool's turn from ``quat``, wxyz, in rad; the gripper's
+        ``opening`` in m), in the same F/T bin, with this grasp attempt and the same kind of leaf
+        (``remember_dead_ends``)."""
         c = self.config
         if not c.remember_dead_ends:
             return False
         retry = self._drive_end is not None
-        tol = c.sensed_state_tolerance
-        for seqs, depth, epoch, leaf, s, q, b in self._dead:
+        tol = c.dead_end_tolerance
+        for seqs, depth, epoch, leaf, s, q, b, w in self._dead:
             if (
                 seqs is not samples
                 or depth != t
@@ -539,11 +552,8 @@ class Explorer:
             ):
                 continue
             turn = 2.0 * float(np.arccos(min(1.0, abs(float(np.dot(q, quat))))))  # rad between the tools
-            if (
-                np.linalg.norm(s[:3] - state[:3]) <= tol
-                and np.linalg.norm(s[3:] - state[3:]) <= tol
-                and turn <= tol
-            ):
+            near = np.linalg.norm(s[:3] - state[:3]) <= tol and np.linalg.norm(s[3:] - state[3:]) <= tol
+            if near and turn <= tol and abs(w - opening) <= tol:
                 return True
         return False
 
@@ -620,6 +630,7 @@ class Explorer:
                 if back is not None and self._hand_step(back, "back_out"):
                     backed = True
                     lifted = self._hand_step(Action.ee([0.0, 0.0, lift]), "lift")
+        self._dead = []  # the dead-end memory holds for one search of one sample set
         ok = self._safe_explore(samples, 0, seg)  # on _Abort the caller unwinds the lift too
         stepped = False
         if not ok and seg.kind == NAVIGATION and self.config.drive_back_off > 0:
@@ -684,6 +695,7 @@ class Explorer:
             return self._succeeded(goal)
 
         self._drive_end = forward_then_goal
+        self._dead = []  # (the first search's dead ends end with another leaf)
         try:
             return True, self._safe_explore(samples, 0, seg)
         finally:
@@ -1178,8 +1190,8 @@ class Explorer:
         risks = np.asarray(self.risk.risks(obs, actions), dtype=np.float64)  # (m, K)
         vetoes = [""] * len(actions)
         c = self.config
-        if c.base_sweep and risks.shape[1] == len(FailureMode):
-            self._base_swept(obs, actions, risks)
+        if self._sweep is not None and risks.shape[1] == len(FailureMode):
+            self._base_swept(obs, actions, risks, self._sweep)
         if not (c.kinematic_check and self._kinematic.available) or risks.shape[1] != len(FailureMode):
             return risks, vetoes
         jl = int(FailureMode.JOINT_LIMIT)
@@ -1198,7 +1210,9 @@ class Explorer:
                 risks[i, jl] = 0.0
         return risks, vetoes
 
-    def _base_swept(self, obs: Observation, actions: np.ndarray, risks: np.ndarray) -> None:
+    def _base_swept(
+        self, obs: Observation, actions: np.ndarray, risks: np.ndarray, sweep: BaseSweepCheck
+    ) -> None:
         """``base_sweep``: the base-collision column of ``risks`` (m, K) set to 0, in place, for each pure
         base motion of ``actions`` (m, 10) whose round footprint, carried along the motion's arc, stays
         ``base_sweep_clearance`` clear of every view's columns so far, whose open hand, carried along
@@ -1221,11 +1235,11 @@ class Explorer:
         if not moving or self._gripper_closed():
             return
         seen = self._seen_map.points(odom)  # (P', 3) every view so far, present base frame
-        cols = self._sweep.columns(seen)  # (P'', 2)
+        cols = sweep.columns(seen)  # (P'', 2)
         sc = getattr(self.grasp_sampler, "config", None) or GraspSamplerConfig()  # its hand geometry
         ee = np.asarray(obs.ee_pose, dtype=np.float64)
         near = seen[np.linalg.norm(seen[:, :2] - ee[:2], axis=1) < 1.5]  # what the hand may reach
-        r = self._sweep.radius + c.base_sweep_clearance
+        r = sweep.radius + c.base_sweep_clearance
 
         def hits(p: np.ndarray, pose: np.ndarray) -> bool:
             return hand_hits(p, pose, sc, c.base_sweep_clearance)
@@ -1234,7 +1248,7 @@ class Explorer:
         for i in moving:
             tw = base[i].base_twist
             if (
-                self._sweep.check(cols, base[i]).verdict == "clear"
+                sweep.check(cols, base[i]).verdict == "clear"
                 and self._seen_map.viewed_fraction(swept_region(tw, r, ee[:2]), odom) >= c.base_sweep_viewed
                 and not swept_hand_hits(near, ee, tw, hits)
             ):
