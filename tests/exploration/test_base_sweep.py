@@ -184,8 +184,10 @@ def _drive(step: tuple[float, float], sweep: bool) -> tuple[bool, _BaseToy, Trac
 
 def _seen_from_behind(ex: Explorer) -> None:
     """As if the robot had driven in from 1 m back looking ahead: the camera never sees beside itself."""
+    if ex._sweep is None:  # base_sweep off: no map
+        return
     for x in np.linspace(-1.0, 0.0, 6):
-        ex._seen_map.mark_viewed(np.array([x, 0.0, 0.0]), np.zeros(2))
+        ex._sweep[1].mark_viewed(np.array([x, 0.0, 0.0]), np.zeros(2))
 
 
 def test_a_clear_drive_where_the_camera_looked_replaces_the_wary_head() -> None:

@@ -26,7 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from safemimic.video.geometry import rot_z, se2_exp
 from safemimic.world.action import Action
+from safemimic.world.frames import world_to_base
 
 
 @dataclass(frozen=True)
@@ -46,12 +48,8 @@ class SweepResult:
 def arc_centres(twist: np.ndarray, samples: int) -> np.ndarray:
     """(samples + 1, 2) base-origin positions along the constant body ``twist`` (dx, dy, dyaw) from
     s = 0 to 1, in the frame the motion starts from (the action's arc, ``Action.base``)."""
-    vx, vy, w = (float(v) for v in twist)
     s = np.linspace(0.0, 1.0, samples + 1)  # (S,)
-    if abs(w) < 1e-9:
-        return np.stack([vx * s, vy * s], axis=1)
-    sw, cw = np.sin(w * s), np.cos(w * s)
-    return np.stack([(vx * sw - vy * (1.0 - cw)) / w, (vx * (1.0 - cw) + vy * sw) / w], axis=1)
+    return se2_exp(s[:, None] * np.asarray(twist, dtype=np.float64).reshape(1, 3))[:, :2]
 
 
 class BaseSweepCheck:
@@ -123,16 +121,15 @@ class SeenMap:
 
     def add(self, points: np.ndarray, base_pose: np.ndarray) -> None:
         """Add ``points`` (P, 3; base frame) seen from ``base_pose`` (x, y, yaw odometry)."""
-        x, y, th = (float(v) for v in np.asarray(base_pose, dtype=np.float64).reshape(-1)[:3])
-        c, s = np.cos(th), np.sin(th)
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        w = np.column_stack([p[:, :2] @ np.array([[c, s], [-s, c]]) + (x, y), p[:, 2]])
+        w = np.column_stack([self._world(p[:, :2], base_pose), p[:, 2]])
         self._cells.update(map(tuple, np.floor(w / self.voxel).astype(np.int64).tolist()))
 
-    def _world(self, xy: np.ndarray, base_pose: np.ndarray) -> np.ndarray:
-        x, y, th = (float(v) for v in np.asarray(base_pose, dtype=np.float64).reshape(-1)[:3])
-        c, s = np.cos(th), np.sin(th)
-        return np.asarray(xy, dtype=np.float64).reshape(-1, 2) @ np.array([[c, s], [-s, c]]) + (x, y)
+    @staticmethod
+    def _world(xy: np.ndarray, base_pose: np.ndarray) -> np.ndarray:
+        """(P, 2) base-frame ``xy`` of a base at ``base_pose`` (x, y, yaw) in the odometry frame."""
+        pose = np.asarray(base_pose, dtype=np.float64).reshape(-1)[:3]
+        return rot_z(pose[2], np.asarray(xy, dtype=np.float64).reshape(-1, 2)) + pose[:2]
 
     def mark_viewed(self, base_pose: np.ndarray, camera_xy: np.ndarray) -> None:
         """Mark the cells of the camera's horizontal wedge (the head looking straight ahead from
@@ -156,10 +153,8 @@ class SeenMap:
         """(P, 3) the map's cell centres in the frame of the base at ``base_pose``."""
         if not self._cells:
             return np.zeros((0, 3))
-        x, y, th = (float(v) for v in np.asarray(base_pose, dtype=np.float64).reshape(-1)[:3])
         w = (np.array(list(self._cells), dtype=np.float64) + 0.5) * self.voxel  # (P, 3) odometry frame
-        c, s = np.cos(th), np.sin(th)
-        return np.column_stack([(w[:, :2] - (x, y)) @ np.array([[c, -s], [s, c]]), w[:, 2]])
+        return world_to_base(w, np.asarray(base_pose, dtype=np.float64).reshape(-1)[:3])
 
 
 def swept_hand_hits(
@@ -182,10 +177,7 @@ def swept_hand_hits(
     p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     clear_yet = not leaving
     for k, sk in enumerate(np.linspace(0.0, 1.0, n + 1)):
-        th = float(tw[2]) * sk
-        c, s = np.cos(th), np.sin(th)
-        q = p.copy()
-        q[:, :2] = (p[:, :2] - centres[k]) @ np.array([[c, -s], [s, c]])  # into the moved base frame
+        q = world_to_base(p, np.array([*centres[k], float(tw[2]) * sk]))  # into the moved base frame
         hit = hits(q, ee_pose)
         if hit and (clear_yet or k == n):
             return True
@@ -210,8 +202,6 @@ def swept_region(
         h = np.arange(-0.12, 0.12 + step, step)
         sq = np.stack(np.meshgrid(h, h, indexing="ij"), axis=-1).reshape(-1, 2) + np.asarray(hand_xy)[:2]
         for k, sk in enumerate(np.linspace(0.0, 1.0, len(centres))):
-            th = float(tw[2]) * sk
-            c, s = np.cos(th), np.sin(th)
-            parts.append(sq @ np.array([[c, s], [-s, c]]) + centres[k])
+            parts.append(rot_z(float(tw[2]) * sk, sq) + centres[k])
     pts = np.concatenate(parts)
     return pts[np.linalg.norm(pts, axis=1) > radius]

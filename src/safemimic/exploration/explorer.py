@@ -219,6 +219,12 @@ def _state_key(obs: Any) -> np.ndarray:
     return np.concatenate([b, tool])
 
 
+def _states_near(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
+    """Whether the (6,) ``_state_key`` states are within ``tol`` of each other: in one norm over the base's
+    x, y (m) and yaw (rad), and in another over the tool position (m)."""
+    return bool(np.linalg.norm(a[:3] - b[:3]) <= tol and np.linalg.norm(a[3:] - b[3:]) <= tol)
+
+
 def _tool_quat(obs: Any) -> np.ndarray:
     """(4,) the tool's orientation (wxyz, base frame) in ``obs``; identity where it reports none."""
     ee = getattr(obs, "ee_pose", None)
@@ -295,21 +301,22 @@ class Explorer:
         # what ends a drive's search instead of its goal check (``_backed_off_retry``: the step forward)
         self._drive_end: Callable[[SegmentGoal], bool] | None = None
         self._kinematic = KinematicCheck(robot)
-        self._sweep: BaseSweepCheck | None = None
-        self._seen_map = SeenMap()
+        # the base sweep and its map of the run's views, built only with ``base_sweep``
+        self._sweep: tuple[BaseSweepCheck, SeenMap] | None = None
         if self.config.base_sweep:
             fig = load_figures()  # TIAGo's footprint and camera (the world's robot; see base_sweep.py)
-            self._sweep = BaseSweepCheck(
+            check = BaseSweepCheck(
                 radius=fig.base_footprint_radius,
                 clearance=self.config.base_sweep_clearance,
                 view_half_angle=np.pi,  # any direction: the map's viewed cells answer where it may look
                 z_max=self.config.base_sweep_max_height,
             )
-            self._seen_map = SeenMap(  # every view's points and wedge so far, odometry frame
+            seen = SeenMap(  # every view's points and wedge so far, odometry frame
                 half_angle=float(np.deg2rad(fig.camera_fov_deg[0])) / 2.0,
                 near=fig.camera_depth_range[0],
                 far=fig.camera_depth_range[1],
             )
+            self._sweep = (check, seen)
 
     # -- primitive steps ----------------------------------------------------------------------------
     def _record(
@@ -432,8 +439,7 @@ class Explorer:
         for epoch, s, a in self._sensed:
             if epoch != self._grasp_epoch:
                 continue
-            near = np.linalg.norm(s[:3] - state[:3]) <= c.sensed_state_tolerance
-            near &= np.linalg.norm(s[3:] - state[3:]) <= c.sensed_state_tolerance
+            near = _states_near(s, state, c.sensed_state_tolerance)
             if near and np.linalg.norm(a - action) <= c.sensed_action_tolerance:
                 return True
         return False
@@ -552,8 +558,7 @@ class Explorer:
             ):
                 continue
             turn = 2.0 * float(np.arccos(min(1.0, abs(float(np.dot(q, quat))))))  # rad between the tools
-            near = np.linalg.norm(s[:3] - state[:3]) <= tol and np.linalg.norm(s[3:] - state[3:]) <= tol
-            if near and turn <= tol and abs(w - opening) <= tol:
+            if _states_near(s, state, tol) and turn <= tol and abs(w - opening) <= tol:
                 return True
         return False
 
@@ -1191,7 +1196,7 @@ class Explorer:
         vetoes = [""] * len(actions)
         c = self.config
         if self._sweep is not None and risks.shape[1] == len(FailureMode):
-            self._base_swept(obs, actions, risks, self._sweep)
+            self._base_swept(obs, actions, risks, *self._sweep)
         if not (c.kinematic_check and self._kinematic.available) or risks.shape[1] != len(FailureMode):
             return risks, vetoes
         jl = int(FailureMode.JOINT_LIMIT)
@@ -1211,7 +1216,12 @@ class Explorer:
         return risks, vetoes
 
     def _base_swept(
-        self, obs: Observation, actions: np.ndarray, risks: np.ndarray, sweep: BaseSweepCheck
+        self,
+        obs: Observation,
+        actions: np.ndarray,
+        risks: np.ndarray,
+        sweep: BaseSweepCheck,
+        seen_map: SeenMap,
     ) -> None:
         """``base_sweep``: the base-collision column of ``risks`` (m, K) set to 0, in place, for each pure
         base motion of ``actions`` (m, 10) whose round footprint, carried along the motion's arc, stays
@@ -1227,14 +1237,14 @@ class Explorer:
         odom = getattr(obs, "base_pose", None)
         if odom is None:
             return
-        self._seen_map.add(pts, odom)
+        seen_map.add(pts, odom)
         if obs.viewpoint is not None:
-            self._seen_map.mark_viewed(odom, np.asarray(obs.viewpoint)[:2])
+            seen_map.mark_viewed(odom, np.asarray(obs.viewpoint)[:2])
         base = [Action(np.asarray(a, dtype=np.float64)) for a in actions]
         moving = [i for i, a in enumerate(base) if a.moves_base and not a.moves_arm]
         if not moving or self._gripper_closed():
             return
-        seen = self._seen_map.points(odom)  # (P', 3) every view so far, present base frame
+        seen = seen_map.points(odom)  # (P', 3) every view so far, present base frame
         cols = sweep.columns(seen)  # (P'', 2)
         sc = getattr(self.grasp_sampler, "config", None) or GraspSamplerConfig()  # its hand geometry
         ee = np.asarray(obs.ee_pose, dtype=np.float64)
@@ -1249,7 +1259,7 @@ class Explorer:
             tw = base[i].base_twist
             if (
                 sweep.check(cols, base[i]).verdict == "clear"
-                and self._seen_map.viewed_fraction(swept_region(tw, r, ee[:2]), odom) >= c.base_sweep_viewed
+                and seen_map.viewed_fraction(swept_region(tw, r, ee[:2]), odom) >= c.base_sweep_viewed
                 and not swept_hand_hits(near, ee, tw, hits)
             ):
                 risks[i, bc] = 0.0
