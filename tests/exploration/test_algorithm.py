@@ -9,8 +9,9 @@ import pytest
 from safemimic.exploration import ExplorationConfig, Explorer, PredicateSuccess, SegmentGoal, Trace
 from safemimic.exploration.explorer import sample_around
 from safemimic.exploration.success import ready_name
+from safemimic.video.geometry import se2_compose, se2_exp
 from safemimic.world.action import Action
-from safemimic.world.robot.interface import ActionOutcome, JointState
+from safemimic.world.robot.interface import ActionOutcome, JointState, MotionPlan
 from tests.exploration.toy import ToyGrasps, ToyRisk, ToyRobot
 
 
@@ -1242,3 +1243,73 @@ def test_the_memory_holds_for_one_search_even_with_one_sample_array_for_everythi
     roots = [e for e in trace.of_type("candidates") if e["depth"] == 0]
     assert len(roots) >= 3  # b twice (it fails once), then a: each search started at its root
     assert res.segments[0].success
+
+
+@dataclasses.dataclass
+class _ShortArm(ToyRobot):
+    """A tool (``pos``, base frame) on an arm whose one joint follows the tool's x and ends at 0.1, on a
+    base (x, y, yaw) with odometry that steps straight (no turn in these tests): a drawer pushed to
+    world x 0.25 needs the base to come closer."""
+
+    base: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+
+    def observe(self, dense: bool = False) -> Any:
+        return dataclasses.replace(super().observe(dense), base_pose=self.base.copy())
+
+    def act(self, action: Action) -> ActionOutcome:
+        self.base = se2_compose(self.base, se2_exp(np.asarray(action.base_twist)))
+        return super().act(action)
+
+    def plan_motion(self, action: Action) -> MotionPlan:
+        x = np.array([[self.pos[0]], [self.pos[0] + action.ee_translation[0]]])
+        return MotionPlan(x, np.array([[-1.0, 0.1]]), ("reach",), 0.0)
+
+    def joint_state(self) -> JointState:
+        return JointState(("reach",), self.pos[:1].copy(), np.zeros(1), limits=np.array([[-1.0, 0.1]]))
+
+    @property
+    def world_x(self) -> float:
+        return float(self.base[0] + self.pos[0])
+
+
+def _push(assist: bool, handle: bool = True) -> tuple[_ShortArm, bool, Trace]:
+    robot = _ShortArm()
+    goal = PredicateSuccess({"push": lambda: robot.world_x >= 0.24})
+    push = SegmentGoal("push", "manipulation", actions=tuple(Action.ee([0.05, 0.0, 0.0]) for _ in range(5)))
+    cfg = ExplorationConfig(base_assist=assist, max_segment_attempts=1)
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace, seed=0)
+    ex._handle_held = handle  # as if the grasp before took the drawer's handle (``_hold_mode``)
+    ok = ex.run([push]).success
+    return robot, ok, trace
+
+
+def test_a_hand_motion_the_arm_cannot_make_is_made_by_the_base() -> None:
+    robot, ok, trace = _push(assist=True)
+    assert ok and robot.world_x >= 0.24
+    assert robot.pos[0] < 0.1 - 0.03 + 1e-9  # the arm never entered its limit zone (0.02 + 0.01)
+    executed = [e["action"] for e in trace.of_type("execute") if not e["inverse"]]
+    twins = [a for a in executed if a[6] != 0.0]
+    assert twins and all(a[0] == 0.0 and a[1] == 0.0 and a[8] == 0.0 for a in twins)  # a straight step
+    # the steps the arm can make stay arm steps
+    arm_only = [a for a in executed if a[6] == 0.0]
+    assert arm_only and all(a[6:9] == [0.0, 0.0, 0.0] for a in arm_only)
+    for assist, handle in ((False, True), (True, False)):  # off, or no handle in the hand (a place)
+        off, ok_off, _ = _push(assist=assist, handle=handle)
+        assert not ok_off and off.world_x < 0.1
+
+
+def test_tool_path_tracking_reads_the_tool_in_the_world_after_a_base_step() -> None:
+    """A height-tracked segment whose base stepped (a base-assisted step) keeps tracking where the tool
+    is in the world: the base's step is not an error for the arm to take up."""
+    robot = _ShortArm()
+    ex = Explorer(robot, ToyRisk(robot), PredicateSuccess({}), ExplorationConfig())
+    ex._set_path_ref((Action.ee([0.05, 0.0, 0.0]), Action.ee([0.05, 0.0, 0.0])), np.ones(3))
+    robot.act(Action.base(0.05, 0.0, 0.0))  # the first step made by the base
+    step = np.zeros((1, 10))
+    step[0, 0] = 0.05
+    out = ex._path_tracked(step, 1, robot.observe())
+    np.testing.assert_allclose(out[0, :3], [0.05, 0.0, 0.0], atol=1e-12)  # on the path: nothing added
+    robot.pos = robot.pos + np.array([0.0, 0.0, -0.02])  # the tool sank 2 cm
+    out = ex._path_tracked(step, 1, robot.observe())
+    np.testing.assert_allclose(out[0, :3], [0.05, 0.0, 0.02], atol=1e-12)

@@ -139,8 +139,9 @@ class Shelving(Task):
                 for b in (-sh.half_width, sh.half_width)
             ]
         )
-        lo = (*corners.min(axis=0), sh.board_z)
-        hi = (*corners.max(axis=0), sh.board_z + c.clearance)
+        (x0, y0), (x1, y1) = corners.min(axis=0), corners.max(axis=0)
+        lo = (float(x0), float(y0), float(sh.board_z))
+        hi = (float(x1), float(y1), float(sh.board_z + c.clearance))
         z0 = c.table_height + c.item_half[2]
         return (
             Segment(Verb.NAVIGATE_TO, ("item",), BaseNear("item")),
