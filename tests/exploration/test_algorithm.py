@@ -1313,3 +1313,26 @@ def test_tool_path_tracking_reads_the_tool_in_the_world_after_a_base_step() -> N
     robot.pos = robot.pos + np.array([0.0, 0.0, -0.02])  # the tool sank 2 cm
     out = ex._path_tracked(step, 1, robot.observe())
     np.testing.assert_allclose(out[0, :3], [0.05, 0.0, 0.02], atol=1e-12)
+
+
+class _FingersAtTheTable(_NextToTable):
+    """A hand over a table's edge while the base stands at it (x > -0.02): any sideways drive there
+    drags the fingers along the edge, which the wrist feels (F/T bin 5) until the base is back."""
+
+    def observe(self, dense: bool = False) -> Any:
+        touching = self.base[0] > -0.02 and abs(self.base[1]) > 1e-9
+        return dataclasses.replace(super().observe(dense), ft_bin=5 if touching else 0)
+
+
+def test_a_drive_that_drags_the_hand_is_not_resampled_from_the_same_place() -> None:
+    for stop, dragged in ((True, 1), (False, 3)):
+        robot = _FingersAtTheTable()
+        goal = PredicateSuccess({"go": lambda robot=robot: robot.base[1] >= 0.15})
+        seg = SegmentGoal("go", "navigation", actions=(Action.base(0.0, 0.1), Action.base(0.0, 0.1)))
+        trace = Trace()
+        cfg = ExplorationConfig(drive_contact_stop=stop)
+        assert Explorer(robot, ToyRisk(robot), goal, cfg, trace=trace, seed=1).run([seg]).success
+        reasons = [e["reason"] for e in trace.of_type("backtrack")]
+        assert sum(r.startswith("sensed failure: wrist wrench") for r in reasons) == dragged
+        assert ("hand contact while driving" in reasons) is stop
+        assert robot.base[0] < -0.02  # the retry from the step back got there, clear of the edge

@@ -172,6 +172,12 @@ class ExplorationConfig:
     # world frame once the base has moved.
     base_assist: bool = True
     base_assist_min: float = 0.01  # m
+    # A drive candidate after which the wrist reads a wrench over its limit (the sensed-failure reflex;
+    # the hand met furniture while the base moved) ends that depth of the search once undone (ours): the
+    # other candidates there are the same motion resampled, and each one and its undo dragged the fingers
+    # along the same table edge (load_oven seed 301 after its opening: 38 arm-collision actions, undos at
+    # 4.5x the F/T limit). The depth then counts as a dead end like any other.
+    drive_contact_stop: bool = True
     remember_dead_ends: bool = True
     dead_end_tolerance: float = 0.03  # m and rad, the sensed memory's. A later step's candidates are
     # relative motions except on tracked axes, so a state up to 3 cm off searches a subtree shifted by

@@ -506,6 +506,7 @@ class Explorer:
             before = reads() if self.config.sensed_failure_reflex and reads is not None else None
             out = self._do_action(Action(cands[i]), float(q[i]), depth=t)
             sensed = self._sensed_failure(out, before)
+            felt_contact = self._sensed_kind == "force_torque"
             if sensed and seg.kind == MANIPULATION and self._succeeded(seg):
                 return True  # blocked where the goal holds (a drawer pushed shut)
             if sensed:
@@ -514,6 +515,13 @@ class Explorer:
                     "backtrack", segment=self._segment, to="step", reason=f"sensed failure: {sensed}"
                 )
                 self._undo_last()
+                if seg.kind == NAVIGATION and felt_contact and self.config.drive_contact_stop:
+                    # the hand met something while driving: its siblings (the same motion, resampled)
+                    # would drag it along the same edge, and each undo drags it back
+                    self.trace.add(
+                        "backtrack", segment=self._segment, to="step", reason="hand contact while driving"
+                    )
+                    break
                 continue  # (stopping where a base backed off to, if "near the goal" held there, left
                 # the robot short of where the human stood: boxing, seed 103, then missed the box)
             early = self.config.check_success_every_action and seg.kind == MANIPULATION
