@@ -1272,8 +1272,8 @@ class _ShortArm(ToyRobot):
         return float(self.base[0] + self.pos[0])
 
 
-def _push(assist: bool, handle: bool = True) -> tuple[_ShortArm, bool, Trace]:
-    robot = _ShortArm()
+def _push(assist: bool, handle: bool = True, closed: bool = True) -> tuple[_ShortArm, bool, Trace]:
+    robot = _ShortArm(gripper_closed=closed)  # closed on the drawer's handle
     goal = PredicateSuccess({"push": lambda: robot.world_x >= 0.24})
     push = SegmentGoal("push", "manipulation", actions=tuple(Action.ee([0.05, 0.0, 0.0]) for _ in range(5)))
     cfg = ExplorationConfig(base_assist=assist, max_segment_attempts=1)
@@ -1290,29 +1290,16 @@ def test_a_hand_motion_the_arm_cannot_make_is_made_by_the_base() -> None:
     assert robot.pos[0] < 0.1 - 0.03 + 1e-9  # the arm never entered its limit zone (0.02 + 0.01)
     executed = [e["action"] for e in trace.of_type("execute") if not e["inverse"]]
     twins = [a for a in executed if a[6] != 0.0]
+    marked = [c for e in trace.of_type("candidates") for c in e["candidates"] if c.get("base_assist")]
+    assert marked and all(c["action"][6] != 0.0 and "kinematic" not in c for c in marked)
     assert twins and all(a[0] == 0.0 and a[1] == 0.0 and a[8] == 0.0 for a in twins)  # a straight step
     # the steps the arm can make stay arm steps
     arm_only = [a for a in executed if a[6] == 0.0]
     assert arm_only and all(a[6:9] == [0.0, 0.0, 0.0] for a in arm_only)
-    for assist, handle in ((False, True), (True, False)):  # off, or no handle in the hand (a place)
-        off, ok_off, _ = _push(assist=assist, handle=handle)
+    # off; no handle grasped (a place); the handle let go of (the hand open)
+    for assist, handle, closed in ((False, True, True), (True, False, True), (True, True, False)):
+        off, ok_off, _ = _push(assist=assist, handle=handle, closed=closed)
         assert not ok_off and off.world_x < 0.1
-
-
-def test_tool_path_tracking_reads_the_tool_in_the_world_after_a_base_step() -> None:
-    """A height-tracked segment whose base stepped (a base-assisted step) keeps tracking where the tool
-    is in the world: the base's step is not an error for the arm to take up."""
-    robot = _ShortArm()
-    ex = Explorer(robot, ToyRisk(robot), PredicateSuccess({}), ExplorationConfig())
-    ex._set_path_ref((Action.ee([0.05, 0.0, 0.0]), Action.ee([0.05, 0.0, 0.0])), np.ones(3))
-    robot.act(Action.base(0.05, 0.0, 0.0))  # the first step made by the base
-    step = np.zeros((1, 10))
-    step[0, 0] = 0.05
-    out = ex._path_tracked(step, 1, robot.observe())
-    np.testing.assert_allclose(out[0, :3], [0.05, 0.0, 0.0], atol=1e-12)  # on the path: nothing added
-    robot.pos = robot.pos + np.array([0.0, 0.0, -0.02])  # the tool sank 2 cm
-    out = ex._path_tracked(step, 1, robot.observe())
-    np.testing.assert_allclose(out[0, :3], [0.05, 0.0, 0.02], atol=1e-12)
 
 
 class _FingersAtTheTable(_NextToTable):

@@ -158,18 +158,17 @@ class ExplorationConfig:
     # candidates are the same m samples, and in a tracked segment (``_path_tracked``) they aim at the same
     # absolute tool positions, so different branches meet in the same states: shelving seed 100's aligned
     # place reached its 0.5, -0.39, 1.06 m dead end 5 times in 50 actions.
-    # Base assist (ours, not in the paper): while a handle is held (an opening or closing), a manipulation
-    # candidate that the kinematic check vetoes (the arm would run a joint into its limit) and that moves
-    # the hand at least ``base_assist_min`` m
-    # horizontally is replaced by its whole-body twin: the base makes the hand's horizontal translation,
-    # the arm only its vertical one and its turn, so the hand moves the same in the world (its inverse is
-    # still ``-a``). The twin is scored (SQF, kinematic check) like any candidate and kept only if the
-    # check passes it. A person steps closer when the arm is short; on the development seeds the arm at
-    # its reach ran out 5-8 cm before store_in_drawer's drawer was shut (arm_right_1 and torso vetoes on
-    # every step after). Not for places and picks: measured on the 70 development trials of seeds
-    # 100-109, twins there walked boxing's package into the box wall (seeds 104, 106 lost) and raised the
-    # unsafe actions from 6.4 % to 7.7 %. Tool-path tracking (``_path_tracked``) reads the tool in the
-    # world frame once the base has moved.
+    # Base assist (ours, not in the paper): while the hand is closed on a handle (an opening or closing), a
+    # manipulation candidate that the kinematic check vetoes (the arm would run a joint into its limit)
+    # and that moves the hand at least ``base_assist_min`` m horizontally is replaced by its whole-body
+    # twin: the base makes the hand's horizontal translation as a straight step, the arm only its vertical
+    # one and its turn, so the hand moves the same in the world (its inverse is still ``-a``). The twin is
+    # scored (SQF, kinematic check) like any candidate and kept only if the check passes it (trace:
+    # ``base_assist`` on the candidate). A person steps closer when the arm is short; on the development
+    # seeds the arm at its reach ran out 5-8 cm before store_in_drawer's drawer was shut (arm_right_1 and
+    # torso vetoes on every step after). Not for places and picks: measured on the 70 development trials
+    # of seeds 100-109, twins there walked boxing's package into the box wall (seeds 104, 106 lost) and
+    # raised the unsafe actions from 6.4 % to 7.7 %.
     base_assist: bool = True
     base_assist_min: float = 0.01  # m
     # A drive candidate after which the wrist reads a wrench over its limit (the sensed-failure reflex;

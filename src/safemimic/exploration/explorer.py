@@ -39,7 +39,6 @@ from safemimic.exploration.kinematic_check import KinematicCheck, limit_entry
 from safemimic.exploration.risk import RiskModel, ZeroRisk
 from safemimic.exploration.success import SuccessDetector, ready_name
 from safemimic.exploration.trace import Trace
-from safemimic.video.geometry import rot_z, se2_relative
 from safemimic.world.action import (
     ACTION_DIM,
     Action,
@@ -297,9 +296,9 @@ class Explorer:
         self._handle_held = False  # the last grasp segment took a handle (``_hold_mode``)
         self._grasp_heights: tuple[float, float] | None = None  # (robot tool z, human wrist z) at the grasp
         # (3,) tool position (base frame) at a segment's start, (T+1, 3) the planned steps' cumulative
-        # displacement from there, (3,) 1 on the axes tracked, (3,) the base's odometry then (None: not
-        # read); see _path_tracked
-        self._path_ref: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None] | None = None
+        # displacement from there, (3,) 1 on the axes tracked; see _path_tracked (only with a free object
+        # in the hand, so never in a base-assisted segment, whose base moves)
+        self._path_ref: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         # what ends a drive's search instead of its goal check (``_backed_off_retry``: the step forward)
         self._drive_end: Callable[[SegmentGoal], bool] | None = None
         self._kinematic = KinematicCheck(robot)
@@ -460,17 +459,19 @@ class Explorer:
         if self._dead_end(samples, t, state, *felt):
             self.trace.add("backtrack", segment=self._segment, to="step", reason="known dead end")
             return False
-        step = self._path_tracked(samples[:, t], t, obs)  # (m, 10)
+        step = self._path_tracked(samples[:, t], t)  # (m, 10)
         _, first = np.unique(step, axis=0, return_index=True)
         cands = step[np.sort(first)]  # identical candidates (gripper steps) once, sample order kept
         risks, vetoes = self._risks(obs, cands)  # (m, K), m reasons ("" where none)
+        # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
+        # nearer the human's action (sample 0) goes first, so a safe path stays close to the demonstration
+        # (a base-assisted twin is as near as the arm motion it stands for: both move the hand the same).
+        near = np.linalg.norm(cands - step[0], axis=1)
+        twinned: set[int] = set()
         if seg.kind == MANIPULATION and self.config.base_assist and self._handle_held:
-            cands, risks, vetoes = self._base_assisted(obs, cands, risks, vetoes)
+            cands, risks, vetoes, twinned = self._base_assisted(obs, cands, risks, vetoes)
         known = [self._sensed_before(state, c) for c in cands]
         q = self._q_safe(risks, cands)
-        # Lowest risk first; risks within ``risk_tie`` of each other count as equal and the candidate
-        # nearer the human's action (sample 0) goes first, so a safe path stays close to the demonstration.
-        near = np.linalg.norm(cands - step[0], axis=1)
         order = tie_order(q, near, self.config.risk_tie)
         eps = self.config.epsilon
         ev_c = self.trace.add(
@@ -485,6 +486,7 @@ class Explorer:
                     "filtered": bool(q[i] > eps),
                     "sensed_before": known[i],
                     **({"kinematic": vetoes[i]} if vetoes[i] else {}),
+                    **({"base_assist": True} if i in twinned else {}),
                 }
                 for i in order
             ],
@@ -777,13 +779,7 @@ class Explorer:
             return
         steps = np.array([a.ee_translation for a in actions]).reshape(-1, 3)  # (T, 3)
         cum = np.concatenate([np.zeros((1, 3)), np.cumsum(steps, axis=0)])  # (T+1, 3)
-        base = getattr(self.robot.observe(), "base_pose", None) if self.config.base_assist else None
-        self._path_ref = (
-            np.asarray(pose()[:3], dtype=np.float64),
-            cum,
-            np.asarray(axes, dtype=np.float64),
-            None if base is None else np.asarray(base, dtype=np.float64).reshape(3),
-        )
+        self._path_ref = (np.asarray(pose()[:3], dtype=np.float64), cum, np.asarray(axes, dtype=np.float64))
 
     def _place_alignment(self, seg: SegmentGoal, raised: float = 0.0) -> tuple[Action, ...]:
         """Tool steps that move a carried object so that the segment's actions let it go where the
@@ -895,7 +891,7 @@ class Explorer:
             return obs
         return merged_views([obs, view])
 
-    def _path_tracked(self, step: np.ndarray, t: int, obs: Any = None) -> np.ndarray:
+    def _path_tracked(self, step: np.ndarray, t: int) -> np.ndarray:
         """(m, 10) the candidates of depth ``t`` with the tool's error to the planned path (``_path_ref``:
         where the segment's planned sequence, from the segment's start, puts the tool after ``t``
         steps), on the tracked axes, added to their translation: the height in a height-matched
@@ -905,15 +901,7 @@ class Explorer:
         pose = getattr(self.robot, "ee_pose", None)
         if ref is None or pose is None:
             return step
-        tool = np.asarray(pose()[:3], dtype=np.float64)  # (3,) base frame now
-        here = getattr(obs, "base_pose", None)
-        rel = None if ref[3] is None or here is None else se2_relative(ref[3], np.asarray(here).reshape(3))
-        if rel is None or float(np.max(np.abs(rel))) < 1e-3:  # (a base at rest jitters by micrometres)
-            err = (ref[0] + ref[1][t] - tool) * ref[2]  # (3,)
-        else:  # the base moved (a base-assisted step): compare in the frame the path was planned in
-            tool = np.array([*(rot_z(rel[2], tool[:2]) + rel[:2]), tool[2]])
-            err = (ref[0] + ref[1][t] - tool) * ref[2]
-            err[:2] = rot_z(-rel[2], err[:2])
+        err = (ref[0] + ref[1][t] - np.asarray(pose()[:3], dtype=np.float64)) * ref[2]  # (3,)
         arm = np.any(step[:, 0:6] != 0.0, axis=1)
         if float(np.linalg.norm(err)) < 1e-3 or not np.any(arm):
             return step
@@ -925,11 +913,13 @@ class Explorer:
 
     def _base_assisted(
         self, obs: Observation, cands: np.ndarray, risks: np.ndarray, vetoes: list[str]
-    ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    ) -> tuple[np.ndarray, np.ndarray, list[str], set[int]]:
         """The (m, 10) ``cands`` with each arm candidate the kinematic check vetoed, whose hand moves at
         least ``base_assist_min`` horizontally and which moves no base, replaced by its whole-body twin
         (the base makes that horizontal translation, the arm the rest: ``ExplorationConfig.base_assist``)
-        where the check passes the twin; their (m, K) ``risks`` and ``vetoes`` to match."""
+        where the check passes the twin; their (m, K) ``risks`` and ``vetoes`` to match, and the rows
+        replaced. (The arm's part is applied in the base frame, which a straight step does not turn, and
+        its rotation about the tool point, so the hand ends where the arm candidate would put it.)"""
         c = self.config
         rows = [
             i
@@ -938,18 +928,20 @@ class Explorer:
             and not np.any(cands[i, 6:9] != 0.0)
             and float(np.linalg.norm(cands[i, 0:2])) >= c.base_assist_min
         ]
-        if not rows:
-            return cands, risks, vetoes
+        if not rows or not self._gripper_closed():  # (an open hand has let go of the handle)
+            return cands, risks, vetoes, set()
         twins = cands[rows].copy()
         twins[:, 6:8] = twins[:, 0:2]  # the base's body twist: a straight step, no turn
         twins[:, 0:2] = 0.0
         twins = np.array([clip_to_limits(t) for t in twins])
         t_risks, t_vetoes = self._risks(obs, twins)
         cands, risks, vetoes = cands.copy(), risks.copy(), list(vetoes)
+        replaced = set()
         for k, i in enumerate(rows):
             if not t_vetoes[k]:
                 cands[i], risks[i], vetoes[i] = twins[k], t_risks[k], ""
-        return cands, risks, vetoes
+                replaced.add(i)
+        return cands, risks, vetoes, replaced
 
     def _release_if_planned(self, seg: SegmentGoal) -> None:
         """A manipulation segment whose plan ends with the human letting go (open, close, place) but
