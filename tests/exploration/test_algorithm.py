@@ -1300,6 +1300,9 @@ def test_a_hand_motion_the_arm_cannot_make_is_made_by_the_base() -> None:
     for assist, handle, closed in ((False, True, True), (True, False, True), (True, True, False)):
         off, ok_off, _ = _push(assist=assist, handle=handle, closed=closed)
         assert not ok_off and off.world_x < 0.1
+    for bad in (-0.01, float("nan")):
+        with pytest.raises(ValueError, match="base_assist_min"):
+            ExplorationConfig(base_assist_min=bad)
 
 
 class _FingersAtTheTable(_NextToTable):

@@ -151,13 +151,6 @@ class ExplorationConfig:
     # it the recursion re-tried the same drive into the box wall from the same spot after every backtrack
     # (boxing: 24 unsafe actions).
     remember_sensed_failures: bool = True
-    # Dead-end memory (ours, not in the paper): ``safe_explore`` called at depth t of a sample set from a
-    # state within ``sensed_state_tolerance`` of one from which that depth of the same sample set already
-    # failed (every candidate filtered or failed below it), with the same grasp attempt, fails at once
-    # instead of searching the same subtree again (trace: backtrack "known dead end"). Every depth's
-    # candidates are the same m samples, and in a tracked segment (``_path_tracked``) they aim at the same
-    # absolute tool positions, so different branches meet in the same states: shelving seed 100's aligned
-    # place reached its 0.5, -0.39, 1.06 m dead end 5 times in 50 actions.
     # Base assist (ours, not in the paper): while the hand is closed on a handle (an opening or closing), a
     # manipulation candidate that the kinematic check vetoes (the arm would run a joint into its limit)
     # and that moves the hand at least ``base_assist_min`` m horizontally is replaced by its whole-body
@@ -177,6 +170,13 @@ class ExplorationConfig:
     # along the same table edge (load_oven seed 301 after its opening: 38 arm-collision actions, undos at
     # 4.5x the F/T limit). The depth then counts as a dead end like any other.
     drive_contact_stop: bool = True
+    # Dead-end memory (ours, not in the paper): ``safe_explore`` called at depth t of a sample set from a
+    # state within ``sensed_state_tolerance`` of one from which that depth of the same sample set already
+    # failed (every candidate filtered or failed below it), with the same grasp attempt, fails at once
+    # instead of searching the same subtree again (trace: backtrack "known dead end"). Every depth's
+    # candidates are the same m samples, and in a tracked segment (``_path_tracked``) they aim at the same
+    # absolute tool positions, so different branches meet in the same states: shelving seed 100's aligned
+    # place reached its 0.5, -0.39, 1.06 m dead end 5 times in 50 actions.
     remember_dead_ends: bool = True
     dead_end_tolerance: float = 0.03  # m and rad, the sensed memory's. A later step's candidates are
     # relative motions except on tracked axes, so a state up to 3 cm off searches a subtree shifted by
@@ -292,6 +292,8 @@ class ExplorationConfig:
                 f"are cropped there) and base_sweep_viewed in [0, 1]; got {self.base_sweep_clearance}, "
                 f"{self.base_sweep_max_height} and {self.base_sweep_viewed}"
             )
+        if not (self.base_assist_min >= 0 and math.isfinite(self.base_assist_min)):
+            raise ValueError(f"base_assist_min must be >= 0 (m), got {self.base_assist_min}")
         if not (self.dead_end_tolerance >= 0 and math.isfinite(self.dead_end_tolerance)):
             raise ValueError(f"dead_end_tolerance must be >= 0 (m, rad), got {self.dead_end_tolerance}")
         if self.kinematic_buffer < 0:
