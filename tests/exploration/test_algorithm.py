@@ -1326,3 +1326,80 @@ def test_a_drive_that_drags_the_hand_is_not_resampled_from_the_same_place() -> N
         assert sum(r.startswith("sensed failure: wrist wrench") for r in reasons) == dragged
         assert ("hand contact while driving" in reasons) is stop
         assert robot.base[0] < -0.02  # the retry from the step back got there, clear of the edge
+
+
+@dataclasses.dataclass
+class _WristAtItsEnd(ToyRobot):
+    """The tool's approach (z) along the base's +x, and a wrist joint (range [-1, 1] rad) that turning
+    the tool about its own y axis (the base's y here) moves rad for rad; letting go of the handle leaves
+    it 5 mm from its upper end (the door pulled it there). It can plan its motions."""
+
+    wrist: float = 0.5
+
+    def ee_pose(self) -> np.ndarray:
+        return np.r_[self.pos, np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0]
+
+    def act(self, action: Action) -> ActionOutcome:
+        if action.is_gripper and action.gripper_command > 0:
+            self.wrist = 0.995
+        self.wrist += float(action.vector[4])
+        return super().act(action)
+
+    def plan_motion(self, action: Action) -> MotionPlan:
+        path = np.array([[self.wrist], [self.wrist + float(action.vector[4])]])
+        return MotionPlan(path, np.array([[-1.0, 1.0]]), ("wrist",), 0.0)
+
+    def joint_state(self) -> JointState:
+        return JointState(("wrist",), np.array([self.wrist]), np.zeros(1), limits=np.array([[-1.0, 1.0]]))
+
+
+class _PostureRisk(ToyRisk):
+    """The toy's risk, plus a joint-limit head that scores every arm motion 0.9 while the wrist is near
+    its end (it sees the hand, not the joints)."""
+
+    def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
+        out = super().risks(obs, actions)
+        if self.robot.wrist > 0.9:  # type: ignore[attr-defined]
+            out[np.any(np.asarray(actions)[:, :6] != 0.0, axis=1), 2] = 0.9
+        return out
+
+
+def _let_go_and_drive(config: ExplorationConfig) -> tuple[_WristAtItsEnd, Trace]:
+    robot = _WristAtItsEnd()
+    goal = PredicateSuccess({"open": lambda: True, "go": lambda: True})
+    segs = [
+        SegmentGoal("open", "manipulation", actions=(Action.ee([0, 0, 0.01]), Action.open_gripper())),
+        SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
+    ]
+    trace = Trace()
+    ex = Explorer(robot, _PostureRisk(robot), goal, dataclasses.replace(config, sigma=0.0), trace=trace)
+    ex._handle_held = True  # as if the grasp before took the handle (``_hold_mode``)
+    assert ex.run(segs).success
+    return robot, trace
+
+
+def test_a_back_out_the_wrist_cannot_make_straight_is_made_with_the_tool_turned() -> None:
+    robot, trace = _let_go_and_drive(ExplorationConfig())
+    steps = trace.of_type("drive_hand")
+    assert [(e["step"], e["executed"]) for e in steps] == [("back_out", False), ("back_out", True)]
+    assert "kinematic" in steps[0] and "wrist" in steps[0]["kinematic"]  # resting in its limit zone
+    # the first turn that moves the wrist away from its end: about the tool's y, -0.3 rad; the
+    # joint-limit head's 0.9 is not read for it (the plan clears it)
+    np.testing.assert_allclose(steps[1]["turn"], [0.0, -0.3, 0.0], atol=1e-9)
+    assert steps[1]["risks"][2] == 0.0 and steps[1]["q_safe"] == 0.0
+    np.testing.assert_allclose(robot.pos, [-0.12, 0.0, 0.01], atol=1e-9)  # backed out along +x's reverse
+    assert robot.wrist == pytest.approx(0.695)
+    # turned off: the refused back-out is all there is
+    _, trace = _let_go_and_drive(ExplorationConfig(hand_step_turns=()))
+    assert [(e["step"], e["executed"]) for e in trace.of_type("drive_hand")] == [("back_out", False)]
+    # without the robot's plans the head is read: every turned step scores 0.9, none runs
+    _, trace = _let_go_and_drive(ExplorationConfig(kinematic_check=False))
+    steps = trace.of_type("drive_hand")
+    assert [(e["step"], e["executed"]) for e in steps] == [("back_out", False)]
+    assert steps[0]["turned"] == "none safe (lowest Q_safe 0.90)"
+
+
+def test_hand_step_turns_are_checked() -> None:
+    for bad in ({"hand_step_turns": (0.7,)}, {"hand_step_turns": (0.0,)}, {"hand_step_tries": 0}):
+        with pytest.raises(ValueError, match="hand_step_turns"):
+            ExplorationConfig(**bad)  # type: ignore[arg-type]

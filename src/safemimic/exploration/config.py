@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from safemimic.world.action import MAX_EE_TRANSLATION
+from safemimic.world.action import MAX_EE_ROTATION, MAX_EE_TRANSLATION
 from safemimic.world.observation import NUM_FT_BINS
 
 
@@ -124,6 +124,14 @@ class ExplorationConfig:
     drive_back_off_max_ft_bin: int = 1  # only while the wrist's F/T bin is at most this (of 0-5: under a
     # quarter of the limit, a carried object's weight): a hand touching furniture is not dragged along
     handle_back_out: float = 0.12  # m
+    # Not in the paper: a refused hand step before a drive (the back-out, the lift) with the hand open is
+    # tried again with the tool turned about each of its axes by these angles, both signs (rad, each at
+    # most one action's 0.6), at most ``hand_step_tries`` of them, lowest Q_safe first; () turns it off.
+    # After load_oven's opening the wrist rests at its limits and every straight back-out is vetoed.
+    # (0.3, 0.6) measured worse than 0.3 alone (docs/exploration.md: 15 / 70 and 313 stages against 16 / 70
+    # and 314): the 0.6 turns left the hand twisted for the segment after the drive.
+    hand_step_turns: tuple[float, ...] = (0.3,)
+    hand_step_tries: int = 3
     release_back_out: bool = True  # not in the paper: where the drive's hand lift is refused (predicted
     # unsafe or sensed failing) and the hand is open (it let an object go), the hand backs out
     # ``handle_back_out`` along its approach (SQF-checked) and the lift is tried again from there
@@ -304,6 +312,13 @@ class ExplorationConfig:
             raise ValueError(
                 f"drive_back_off_max_ft_bin must be an F/T bin in [0, {NUM_FT_BINS - 1}], "
                 f"got {self.drive_back_off_max_ft_bin}"
+            )
+        if not all(0.0 < t <= MAX_EE_ROTATION and math.isfinite(t) for t in self.hand_step_turns) or (
+            self.hand_step_tries < 1
+        ):
+            raise ValueError(
+                f"hand_step_turns must be angles in (0, {MAX_EE_ROTATION}] rad and hand_step_tries >= 1; "
+                f"got {self.hand_step_turns} and {self.hand_step_tries}"
             )
         if not 0.0 <= self.handle_back_out <= 0.15:
             raise ValueError(

@@ -979,16 +979,61 @@ class Explorer:
         return Action.ee(-d * quat_to_matrix(pose()[3:])[:, 2])
 
     def _hand_step(self, a: Action, what: str) -> bool:
-        """Execute the drive's hand lift/lower ``a`` unless the SQF predicts it unsafe; traced."""
-        return self._traced_step(a, "drive_hand", step=what)
+        """Execute the drive's hand lift/lower/back-out ``a`` unless the SQF predicts it unsafe; traced.
+        Where a lift or back-out is refused (predicted unsafe, vetoed or sensed failing) with the hand
+        open, the same translation with the tool turned (``hand_step_turns``) is tried: see
+        :meth:`_turned_hand_step`."""
+        event = len(self.trace.events)  # _traced_step adds its event first
+        if self._traced_step(a, "drive_hand", step=what):
+            return True
+        if what == "lower" or not self.config.hand_step_turns or self._gripper_closed():
+            return False  # (a lowering refused on arrival leaves the hand up, as before)
+        return self._turned_hand_step(a, what, self.trace.events[event])
 
-    def _traced_step(self, a: Action, event: str, **fields: Any) -> bool:
+    def _turned_hand_step(self, a: Action, what: str, refused: dict[str, Any]) -> bool:
+        """The hand step ``a`` (a translation) again with the tool turned about one of its own axes by
+        each of ``hand_step_turns`` (rad, both signs): after an opening the wrist can rest at its range's
+        end (load_oven: arm_right_5 / arm_right_6 within 6 mm of their limits with the door lowered), so
+        no straight back-out or lift clears the kinematic check while the open fingers still touch the
+        door, and the drive then drags them along it. The turned steps are scored in one batch and at
+        most ``hand_step_tries`` of those at or under epsilon run, lowest Q_safe first (each traced like
+        the step, with ``turn``: the rotation vector, base frame), until one is done; where none scores
+        under epsilon, the ``refused`` step's event gets ``turned`` (the lowest Q_safe). Where the robot
+        can plan them (``kinematic_check``), the joint-limit head is not read for them: the plan
+        predicts their joint paths, a step it clears moves the resting joint out of its limit zone, and
+        the head, which sees no joints, scores every step from that posture 0.8-1.0 (load_oven seed 108)."""
+        pose = getattr(self.robot, "ee_pose", None)
+        if pose is None:
+            return False
+        axes = quat_to_matrix(pose()[3:])  # (3, 3) tool axes as columns, base frame
+        turns = [s * t * axes[:, k] for k in range(3) for t in self.config.hand_step_turns for s in (1, -1)]
+        cands = np.stack([Action.ee(a.ee_translation, r).vector for r in turns])  # (n, 10)
+        risks, vetoes = self._risks(self.robot.observe(), cands)  # (n, K)
+        if self.config.kinematic_check and self._kinematic.available and risks.shape[1] == len(FailureMode):
+            cleared = np.array([not v for v in vetoes])
+            risks[cleared, int(FailureMode.JOINT_LIMIT)] = 0.0
+        q = self._q_safe(risks, cands)  # (n,)
+        order = [int(j) for j in np.argsort(q, kind="stable")]
+        for i in order[: self.config.hand_step_tries]:
+            if q[i] > self.config.epsilon:
+                break
+            scored = (risks[i], float(q[i]), vetoes[i])
+            if self._traced_step(Action(cands[i]), "drive_hand", scored, step=what, turn=turns[i].tolist()):
+                return True
+        if q[order[0]] > self.config.epsilon:
+            refused["turned"] = f"none safe (lowest Q_safe {float(q[order[0]]):.2f})"
+        return False
+
+    def _traced_step(
+        self, a: Action, event: str, scored: tuple[np.ndarray, float, str] | None = None, **fields: Any
+    ) -> bool:
         """Execute the single action ``a`` (not counted as explored) unless the SQF predicts it unsafe;
         a trace ``event`` with ``fields``, the per-mode risks, Q_safe and whether it was executed. An
         executed motion the sensed-failure reflex flags is undone at once (``sensed`` in the event,
         ``executed`` set back to False) and counts as not done; a gripper command (the late release) is
-        not read by the reflex: undoing a release would close the hand on the handle again."""
-        risks, risk, veto = self._action_risk(a)
+        not read by the reflex: undoing a release would close the hand on the handle again. ``scored``:
+        the (risks (K,), Q_safe, veto) the caller already computed for ``a`` in this state."""
+        risks, risk, veto = self._action_risk(a) if scored is None else scored
         ok = risk <= self.config.epsilon
         ev = self.trace.add(
             event, segment=self._segment, **fields, risks=risks.tolist(), q_safe=risk, executed=ok
