@@ -1403,3 +1403,30 @@ def test_hand_step_turns_are_checked() -> None:
     for bad in ({"hand_step_turns": (0.7,)}, {"hand_step_turns": (0.0,)}, {"hand_step_tries": 0}):
         with pytest.raises(ValueError, match="hand_step_turns"):
             ExplorationConfig(**bad)  # type: ignore[arg-type]
+
+
+def test_a_grasp_rise_refused_straight_is_made_with_the_tool_turned() -> None:
+    """``_turned_rise``: the straight rise is vetoed (the wrist rests at its end); the first turned rise
+    the plan clears runs and clears the refusal; under a ceiling none runs and the refusal stays."""
+    rise = Action.ee([0.0, 0.0, 0.05])
+    robot = _WristAtItsEnd(wrist=0.995)
+    ex = Explorer(robot, _PostureRisk(robot), None, ExplorationConfig())  # type: ignore[arg-type]
+    ev: dict[str, Any] = {"result": ""}
+    assert not ex._checked(rise, "rise before the transit", ev) and "vetoed" in ev["result"]
+    assert ex._turned_rise(rise, ev)
+    assert ev["result"] == "" and np.allclose(ev["rise_turn"], [0.0, -0.3, 0.0])
+    np.testing.assert_allclose(robot.pos, [0.0, 0.0, 0.05], atol=1e-9)
+    assert len(ex.stack) == 1  # one undoable action
+
+    class _Ceiling(_PostureRisk):
+        def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
+            out = super().risks(obs, actions)
+            out[np.asarray(actions)[:, 2] > 0, 0] = 0.9
+            return out
+
+    robot = _WristAtItsEnd(wrist=0.995)
+    ex = Explorer(robot, _Ceiling(robot), None, ExplorationConfig())  # type: ignore[arg-type]
+    ev = {"result": "rise before the transit vetoed by the kinematic check"}
+    assert not ex._turned_rise(rise, ev)
+    assert ev["result"].startswith("rise before the transit vetoed") and "rise_turn" not in ev
+    assert not ex.stack and robot.pos[2] == 0.0

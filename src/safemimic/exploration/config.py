@@ -132,6 +132,13 @@ class ExplorationConfig:
     # and 314): the 0.6 turns left the hand twisted for the segment after the drive.
     hand_step_turns: tuple[float, ...] = (0.3,)
     hand_step_tries: int = 3
+    # Not in the paper: a grasp's rise before its transit that is refused straight (predicted unsafe or
+    # vetoed), where the straight-line transit from there fails too, is tried with the tool turned by
+    # ``hand_step_turns`` (after an opening's pull the elbow rests near its limit and every straight rise
+    # was vetoed: store_in_drawer 103, 105, 107). Off: measured no better on store_in_drawer and
+    # load_oven's 20 development trials (112 stages either way, 194 instead of 191 unsafe actions: three
+    # grasps held that had not, two trials lost stages elsewhere; docs/exploration.md).
+    turned_grasp_rise: bool = False
     release_back_out: bool = True  # not in the paper: where the drive's hand lift is refused (predicted
     # unsafe or sensed failing) and the hand is open (it let an object go), the hand backs out
     # ``handle_back_out`` along its approach (SQF-checked) and the lift is tried again from there

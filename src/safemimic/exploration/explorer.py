@@ -991,20 +991,34 @@ class Explorer:
         return self._turned_hand_step(a, what, self.trace.events[event])
 
     def _turned_hand_step(self, a: Action, what: str, refused: dict[str, Any]) -> bool:
-        """The hand step ``a`` (a translation) again with the tool turned about one of its own axes by
-        each of ``hand_step_turns`` (rad, both signs): after an opening the wrist can rest at its range's
-        end (load_oven: arm_right_5 / arm_right_6 within 6 mm of their limits with the door lowered), so
-        no straight back-out or lift clears the kinematic check while the open fingers still touch the
-        door, and the drive then drags them along it. The turned steps are scored in one batch and at
-        most ``hand_step_tries`` of those at or under epsilon run, lowest Q_safe first (each traced like
-        the step, with ``turn``: the rotation vector, base frame), until one is done; where none scores
-        under epsilon, the ``refused`` step's event gets ``turned`` (the lowest Q_safe). Where the robot
-        can plan them (``kinematic_check``), the joint-limit head is not read for them: the plan
-        predicts their joint paths, a step it clears moves the resting joint out of its limit zone, and
-        the head, which sees no joints, scores every step from that posture 0.8-1.0 (load_oven seed 108)."""
+        """The hand step ``a`` again with the tool turned (:meth:`_turned_variants`): after an opening the
+        wrist can rest at its range's end (load_oven: arm_right_5 / arm_right_6 within 6 mm of their
+        limits with the door lowered), so no straight back-out or lift clears the kinematic check while
+        the open fingers still touch the door, and the drive then drags them along it. At most
+        ``hand_step_tries`` of the safe ones run, lowest Q_safe first (each traced like the step, with
+        ``turn``: the rotation vector, base frame), until one is done; where none scores under epsilon,
+        the ``refused`` step's event gets ``turned`` (the lowest Q_safe)."""
+        safe, lowest = self._turned_variants(a)
+        for turned, scored, turn in safe:
+            if self._traced_step(turned, "drive_hand", scored, step=what, turn=turn.tolist()):
+                return True
+        if not safe:
+            refused["turned"] = f"none safe (lowest Q_safe {lowest:.2f})"
+        return False
+
+    def _turned_variants(
+        self, a: Action
+    ) -> tuple[list[tuple[Action, tuple[np.ndarray, float, str], np.ndarray]], float]:
+        """The translation of ``a`` with the tool turned about each of its own axes by each of
+        ``hand_step_turns`` (rad, both signs), scored in one batch: the (at most ``hand_step_tries``)
+        ones at or under epsilon, lowest Q_safe first, each as (action, (risks (K,), Q_safe, veto),
+        rotation vector (3,) in the base frame), and the lowest Q_safe of all (inf for none). Where the
+        robot can plan them (``kinematic_check``), the joint-limit head is not read for them: the plan
+        predicts their joint paths, a step it clears moves any resting joint out of its limit zone, and
+        the head, which sees no joints, scored every step from such a posture 0.8-1.0 (load_oven 108)."""
         pose = getattr(self.robot, "ee_pose", None)
-        if pose is None:
-            return False
+        if pose is None or not self.config.hand_step_turns:
+            return [], float("inf")
         axes = quat_to_matrix(pose()[3:])  # (3, 3) tool axes as columns, base frame
         turns = [s * t * axes[:, k] for k in range(3) for t in self.config.hand_step_turns for s in (1, -1)]
         cands = np.stack([Action.ee(a.ee_translation, r).vector for r in turns])  # (n, 10)
@@ -1014,15 +1028,12 @@ class Explorer:
             risks[cleared, int(FailureMode.JOINT_LIMIT)] = 0.0
         q = self._q_safe(risks, cands)  # (n,)
         order = [int(j) for j in np.argsort(q, kind="stable")]
-        for i in order[: self.config.hand_step_tries]:
-            if q[i] > self.config.epsilon:
-                break
-            scored = (risks[i], float(q[i]), vetoes[i])
-            if self._traced_step(Action(cands[i]), "drive_hand", scored, step=what, turn=turns[i].tolist()):
-                return True
-        if q[order[0]] > self.config.epsilon:
-            refused["turned"] = f"none safe (lowest Q_safe {float(q[order[0]]):.2f})"
-        return False
+        safe = [
+            (Action(cands[i]), (risks[i], float(q[i]), vetoes[i]), turns[i])
+            for i in order[: self.config.hand_step_tries]
+            if q[i] <= self.config.epsilon
+        ]
+        return safe, float(q[order[0]])
 
     def _traced_step(
         self, a: Action, event: str, scored: tuple[np.ndarray, float, str] | None = None, **fields: Any
@@ -1372,12 +1383,15 @@ class Explorer:
                 q[letting_go] = risks[letting_go][:, _READ_LETTING_GO].max(axis=1)
         return q
 
-    def _checked(self, a: Action, what: str, ev: dict[str, Any]) -> bool:
-        """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event)."""
+    def _checked(
+        self, a: Action, what: str, ev: dict[str, Any], scored: tuple[np.ndarray, float, str] | None = None
+    ) -> bool:
+        """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event);
+        ``scored``: the (risks (K,), Q_safe, veto) the caller already computed for ``a`` here."""
         self._sensed_kind = ""
         ev.pop("risks", None)  # only the step predicted unsafe leaves its risks in the event
         ev.pop("vetoed", None)  # only the step vetoed leaves its veto
-        risks, risk, veto = self._action_risk(a)
+        risks, risk, veto = self._action_risk(a) if scored is None else scored
         if veto:
             ev["result"] = f"{what} vetoed by the kinematic check ({veto})"
             ev["vetoed"] = veto  # nothing executed (unlike a sensed failure)
@@ -1445,22 +1459,32 @@ class Explorer:
         g = GraspCandidate(pose, g.score)
         if self._transit_blocked(sol.q):
             rise = Action.ee(np.array([0.0, 0.0, self.config.transit_clear_lift]))
-            if not self._checked(rise, "rise before the transit", ev):
+            risen = self._checked(rise, "rise before the transit", ev)
+            if not risen:
                 # no rise: the straight line in the tool's pose space from here, if its sweep is clear
                 if self._sensed_kind or not self.config.transit_without_rise:
                     return False
                 why = ev["result"]
-                if not self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
+                mark = len(self.stack)
+                if self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
+                    ev["result"] = ""
+                elif self._sensed_kind or not self.config.turned_grasp_rise:
                     ev["result"] = f"{why}; {ev['result']}"
                     return False
-                ev["result"] = ""
-            elif self._transit_blocked(sol.q):
+                else:
+                    # neither: back to where the rise was refused, and the rise with the tool turned
+                    self._unwind(mark)
+                    ev["result"] = f"{why}; {ev['result']}"
+                    risen = self._turned_rise(rise, ev)
+                    if not risen:
+                        return False  # (one sensed failing is unwound by the caller with the rest)
+            if risen and self._transit_blocked(sol.q):
                 # A joint path that turns the wrist dips the hand (up to 25 cm, boxing): go in a
                 # straight line in the tool's pose space instead, as SQF-checked actions.
                 if not self._cartesian_transit(np.asarray(self.robot.tool_pose(sol.q)), ev):
                     return False
                 ev["transit"] = "rise, cartesian"
-            else:
+            elif risen:
                 self._do_joints(sol.q)
                 ev["transit"] = "rise, joint"
         else:
@@ -1479,6 +1503,23 @@ class Explorer:
         ok = bool(getattr(out, "holding", False))
         ev["result"] = "holding" if ok else "missed"
         return ok
+
+    def _turned_rise(self, rise: Action, ev: dict[str, Any]) -> bool:
+        """The grasp's rise before its transit, refused straight and with no straight-line transit from
+        where the hand is either, tried with the tool turned (:meth:`_turned_variants`,
+        ``turned_grasp_rise``): after an opening's pull the elbow or the wrist rests near its limit
+        (store_in_drawer 103: arm_right_4 0.013 from it) and every straight rise is vetoed. The first
+        turned rise that runs clears the refusal from ``ev`` and notes ``rise_turn``; one sensed failing
+        ends the search (``_sensed_kind`` set, the caller unwinds it)."""
+        refusal = ev["result"]
+        for turned, scored, turn in self._turned_variants(rise)[0]:
+            if self._checked(turned, "turned rise before the transit", ev, scored):
+                ev["result"], ev["rise_turn"] = "", turn.tolist()
+                return True
+            if self._sensed_kind:
+                return False
+        ev["result"] = refusal
+        return False
 
     def _hold_mode(self, seg: SegmentGoal) -> None:
         """A handle (``target_geom`` >= 0) is held with the wrist admittance, an object stiffly (see
