@@ -1430,3 +1430,29 @@ def test_a_grasp_rise_refused_straight_is_made_with_the_tool_turned() -> None:
     assert not ex._turned_rise(rise, ev)
     assert ev["result"].startswith("rise before the transit vetoed") and "rise_turn" not in ev
     assert not ex.stack and robot.pos[2] == 0.0
+
+
+def test_a_turned_hand_step_sensed_failing_is_undone_and_the_next_is_scored_afresh() -> None:
+    @dataclasses.dataclass
+    class _Misplanned(_WristAtItsEnd):  # a 0.3 rad turn drives the wrist the other way (the plan errs)
+        def act(self, action: Action) -> ActionOutcome:
+            if abs(abs(float(action.vector[4])) - 0.3) < 1e-9:
+                self.wrist -= 2 * float(action.vector[4])
+            return super().act(action)
+
+    robot = _Misplanned()
+    goal = PredicateSuccess({"open": lambda: True, "go": lambda: True})
+    segs = [
+        SegmentGoal("open", "manipulation", actions=(Action.ee([0, 0, 0.01]), Action.open_gripper())),
+        SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
+    ]
+    trace = Trace()
+    cfg = ExplorationConfig(sigma=0.0, hand_step_turns=(0.3, 0.6))
+    ex = Explorer(robot, _PostureRisk(robot), goal, cfg, trace=trace)
+    ex._handle_held = True
+    assert ex.run(segs).success
+    steps = [(e["step"], e["executed"], "sensed" in e) for e in trace.of_type("drive_hand")]
+    assert steps == [("back_out", False, False), ("back_out", False, True), ("back_out", True, False)]
+    turns = [e["turn"] for e in trace.of_type("drive_hand")[1:]]
+    np.testing.assert_allclose(turns, [[0.0, -0.3, 0.0], [0.0, -0.6, 0.0]], atol=1e-9)
+    assert robot.wrist == pytest.approx(0.395)  # the failed turn was undone before the next ran

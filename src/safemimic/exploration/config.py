@@ -129,13 +129,16 @@ class ExplorationConfig:
     # most one action's 0.6), at most ``hand_step_tries`` of them, lowest Q_safe first; () turns it off.
     # After load_oven's opening the wrist rests at its limits and every straight back-out is vetoed.
     # (0.3, 0.6) measured worse than 0.3 alone (docs/exploration.md: 15 / 70 and 313 stages against 16 / 70
-    # and 314): the 0.6 turns left the hand twisted for the segment after the drive.
+    # and 314): the 0.6 turns left the hand twisted for the segment after the drive. For these turned
+    # steps the joint-limit head is replaced by the kinematic check's verdict where the check clears them,
+    # whatever ``kinematic_replaces_head`` says (the head scored every step from that posture 0.8-1.0).
     hand_step_turns: tuple[float, ...] = (0.3,)
     hand_step_tries: int = 3
     # Not in the paper: a grasp's rise before its transit that is refused straight (predicted unsafe or
     # vetoed), where the straight-line transit from there fails too, is tried with the tool turned by
     # ``hand_step_turns`` (after an opening's pull the elbow rests near its limit and every straight rise
-    # was vetoed: store_in_drawer 103, 105, 107). Off: measured no better on store_in_drawer and
+    # was vetoed: store_in_drawer 103, 105, 107); only with ``transit_without_rise`` and some
+    # ``hand_step_turns``. Off: measured no better on store_in_drawer and
     # load_oven's 20 development trials (112 stages either way, 194 instead of 191 unsafe actions: three
     # grasps held that had not, two trials lost stages elsewhere; docs/exploration.md).
     turned_grasp_rise: bool = False
@@ -320,9 +323,7 @@ class ExplorationConfig:
                 f"drive_back_off_max_ft_bin must be an F/T bin in [0, {NUM_FT_BINS - 1}], "
                 f"got {self.drive_back_off_max_ft_bin}"
             )
-        if not all(0.0 < t <= MAX_EE_ROTATION and math.isfinite(t) for t in self.hand_step_turns) or (
-            self.hand_step_tries < 1
-        ):
+        if not all(0.0 < t <= MAX_EE_ROTATION for t in self.hand_step_turns) or (self.hand_step_tries < 1):
             raise ValueError(
                 f"hand_step_turns must be angles in (0, {MAX_EE_ROTATION}] rad and hand_step_tries >= 1; "
                 f"got {self.hand_step_turns} and {self.hand_step_tries}"

@@ -52,6 +52,7 @@ from safemimic.world.robot.interface import JointState, MotionPlan, Robot
 
 NAVIGATION, GRASPING, MANIPULATION = "navigation", "grasping", "manipulation"
 # The heads read for opening the gripper on a handle (``Explorer._q_safe``): all but these two.
+_Scored = tuple[np.ndarray, float, str]  # one action's (per-mode risks (K,), Q_safe, kinematic veto or "")
 _READ_LETTING_GO = [int(m) for m in FailureMode if m not in (FailureMode.GRASP_LOSS, FailureMode.OBJECT_DROP)]
 
 
@@ -991,53 +992,62 @@ class Explorer:
         return self._turned_hand_step(a, what, self.trace.events[event])
 
     def _turned_hand_step(self, a: Action, what: str, refused: dict[str, Any]) -> bool:
-        """The hand step ``a`` again with the tool turned (:meth:`_turned_variants`): after an opening the
+        """The hand step ``a`` again with the tool turned (:meth:`_turned_variant`): after an opening the
         wrist can rest at its range's end (load_oven: arm_right_5 / arm_right_6 within 6 mm of their
         limits with the door lowered), so no straight back-out or lift clears the kinematic check while
-        the open fingers still touch the door, and the drive then drags them along it. At most
-        ``hand_step_tries`` of the safe ones run, lowest Q_safe first (each traced like the step, with
-        ``turn``: the rotation vector, base frame), until one is done; where none scores under epsilon,
-        the ``refused`` step's event gets ``turned`` (the lowest Q_safe)."""
-        safe, lowest = self._turned_variants(a)
-        for turned, scored, turn in safe:
+        the open fingers still touch the door, and the drive then drags them along it. Up to
+        ``hand_step_tries`` turned steps run, each the safest of those not yet tried, scored afresh from
+        where the last one left the robot (one sensed failing is undone), until one is done; each is
+        traced like the step, with ``turn`` (the rotation vector, base frame). Where none scores at or
+        under epsilon, the ``refused`` step's event gets ``turned`` (the lowest Q_safe)."""
+        tried: set[int] = set()
+        for _ in range(self.config.hand_step_tries):
+            pick, lowest = self._turned_variant(a, tried)
+            if pick is None:
+                if not tried and np.isfinite(lowest):
+                    refused["turned"] = f"none safe (lowest Q_safe {lowest:.2f})"
+                return False
+            k, turned, scored, turn = pick
+            tried.add(k)
             if self._traced_step(turned, "drive_hand", scored, step=what, turn=turn.tolist()):
                 return True
-        if not safe:
-            refused["turned"] = f"none safe (lowest Q_safe {lowest:.2f})"
         return False
 
-    def _turned_variants(
-        self, a: Action
-    ) -> tuple[list[tuple[Action, tuple[np.ndarray, float, str], np.ndarray]], float]:
-        """The translation of ``a`` with the tool turned about each of its own axes by each of
-        ``hand_step_turns`` (rad, both signs), scored in one batch: the (at most ``hand_step_tries``)
-        ones at or under epsilon, lowest Q_safe first, each as (action, (risks (K,), Q_safe, veto),
-        rotation vector (3,) in the base frame), and the lowest Q_safe of all (inf for none). Where the
-        robot can plan them (``kinematic_check``), the joint-limit head is not read for them: the plan
-        predicts their joint paths, a step it clears moves any resting joint out of its limit zone, and
-        the head, which sees no joints, scored every step from such a posture 0.8-1.0 (load_oven 108)."""
+    def _turned_variant(
+        self, a: Action, skip: set[int]
+    ) -> tuple[tuple[int, Action, _Scored, np.ndarray] | None, float]:
+        """The safest of ``a``'s translation with the tool turned about one of its own axes by one of
+        ``hand_step_turns`` (rad, both signs; the variants numbered in that order, those in ``skip``
+        left out), all scored in one batch from the present state: (its number, the action, its
+        (risks (K,), Q_safe, veto), its rotation vector (3,) in the base frame), or None if none scores
+        at or under epsilon; and the lowest Q_safe (inf where nothing was scored). Where the robot plans
+        its arm motions (``kinematic_check``) and the plan also reads resting joints
+        (``sensed_joint_rest``), the joint-limit head is not read for a variant the plan clears: the plan
+        predicts its joint path, clearing it means any joint resting in its limit zone moves out, and the
+        head, which sees no joints, scored every step from such a posture 0.8-1.0 (load_oven seed 108).
+        (Every variant turns the tool, so every one is planned.)"""
         pose = getattr(self.robot, "ee_pose", None)
-        if pose is None or not self.config.hand_step_turns:
-            return [], float("inf")
+        c = self.config
+        if pose is None or not c.hand_step_turns:
+            return None, float("inf")
         axes = quat_to_matrix(pose()[3:])  # (3, 3) tool axes as columns, base frame
-        turns = [s * t * axes[:, k] for k in range(3) for t in self.config.hand_step_turns for s in (1, -1)]
+        turns = [s * t * axes[:, k] for k in range(3) for t in c.hand_step_turns for s in (1, -1)]
         cands = np.stack([Action.ee(a.ee_translation, r).vector for r in turns])  # (n, 10)
         risks, vetoes = self._risks(self.robot.observe(), cands)  # (n, K)
-        if self.config.kinematic_check and self._kinematic.available and risks.shape[1] == len(FailureMode):
+        planned = c.kinematic_check and c.sensed_joint_rest and self._kinematic.available
+        if planned and risks.shape[1] == len(FailureMode):
             cleared = np.array([not v for v in vetoes])
             risks[cleared, int(FailureMode.JOINT_LIMIT)] = 0.0
         q = self._q_safe(risks, cands)  # (n,)
-        order = [int(j) for j in np.argsort(q, kind="stable")]
-        safe = [
-            (Action(cands[i]), (risks[i], float(q[i]), vetoes[i]), turns[i])
-            for i in order[: self.config.hand_step_tries]
-            if q[i] <= self.config.epsilon
-        ]
-        return safe, float(q[order[0]])
+        left = [int(i) for i in np.argsort(q, kind="stable") if int(i) not in skip]
+        if not left:
+            return None, float("inf")
+        i = left[0]
+        if q[i] > c.epsilon:
+            return None, float(q[i])
+        return (i, Action(cands[i]), (risks[i], float(q[i]), vetoes[i]), turns[i]), float(q[i])
 
-    def _traced_step(
-        self, a: Action, event: str, scored: tuple[np.ndarray, float, str] | None = None, **fields: Any
-    ) -> bool:
+    def _traced_step(self, a: Action, event: str, scored: _Scored | None = None, **fields: Any) -> bool:
         """Execute the single action ``a`` (not counted as explored) unless the SQF predicts it unsafe;
         a trace ``event`` with ``fields``, the per-mode risks, Q_safe and whether it was executed. An
         executed motion the sensed-failure reflex flags is undone at once (``sensed`` in the event,
@@ -1383,9 +1393,7 @@ class Explorer:
                 q[letting_go] = risks[letting_go][:, _READ_LETTING_GO].max(axis=1)
         return q
 
-    def _checked(
-        self, a: Action, what: str, ev: dict[str, Any], scored: tuple[np.ndarray, float, str] | None = None
-    ) -> bool:
+    def _checked(self, a: Action, what: str, ev: dict[str, Any], scored: _Scored | None = None) -> bool:
         """Execute ``a`` unless the SQF predicts it unsafe (then note ``what`` in the grasp event);
         ``scored``: the (risks (K,), Q_safe, veto) the caller already computed for ``a`` here."""
         self._sensed_kind = ""
@@ -1415,8 +1423,9 @@ class Explorer:
         executed. Any of these steps the sensed-failure reflex flags ends the attempt too. A base
         repositioning predicted unsafe or sensed failing (undone) gives way to the next base offset that
         reaches the grasp, up to ``grasp_base_tries`` repositionings; a rise predicted unsafe gives way to
-        the straight-line transit from where the hand is (``transit_without_rise``). If the descent or
-        approach drove a joint into its limit (sensed, or vetoed by the kinematic check),
+        the straight-line transit from where the hand is (``transit_without_rise``), and where that fails
+        too, with ``turned_grasp_rise``, to a rise with the tool turned from where the rise was refused.
+        If the descent or approach drove a joint into its limit (sensed, or vetoed by the kinematic check),
         ``_twin_retry`` is set to the grasp's half-turn twin, which turns the wrist the other way (not
         with ``twins=False``, which plans ``g.pose`` only)."""
         self._grasp_epoch += 1
@@ -1506,19 +1515,24 @@ class Explorer:
 
     def _turned_rise(self, rise: Action, ev: dict[str, Any]) -> bool:
         """The grasp's rise before its transit, refused straight and with no straight-line transit from
-        where the hand is either, tried with the tool turned (:meth:`_turned_variants`,
-        ``turned_grasp_rise``): after an opening's pull the elbow or the wrist rests near its limit
-        (store_in_drawer 103: arm_right_4 0.013 from it) and every straight rise is vetoed. The first
-        turned rise that runs clears the refusal from ``ev`` and notes ``rise_turn``; one sensed failing
-        ends the search (``_sensed_kind`` set, the caller unwinds it)."""
+        where the hand is either, tried once with the tool turned (the safest turned rise,
+        :meth:`_turned_variant`; ``turned_grasp_rise``): after an opening's pull the elbow or the wrist
+        rests near its limit (store_in_drawer 103: arm_right_4 0.013 from it) and every straight rise is
+        vetoed. If it runs, the refusal is cleared from ``ev`` and ``rise_turn`` noted; if none is safe,
+        ``rise_turned`` notes the lowest Q_safe; one sensed failing ends the attempt (``_sensed_kind``
+        set: the caller unwinds it with the rest, as after a straight rise)."""
         refusal = ev["result"]
-        for turned, scored, turn in self._turned_variants(rise)[0]:
-            if self._checked(turned, "turned rise before the transit", ev, scored):
-                ev["result"], ev["rise_turn"] = "", turn.tolist()
-                return True
-            if self._sensed_kind:
-                return False
-        ev["result"] = refusal
+        pick, lowest = self._turned_variant(rise, set())
+        if pick is None:
+            if np.isfinite(lowest):
+                ev["rise_turned"] = f"none safe (lowest Q_safe {lowest:.2f})"
+            return False
+        _, turned, scored, turn = pick
+        if self._checked(turned, "turned rise before the transit", ev, scored):
+            ev["result"], ev["rise_turn"] = "", turn.tolist()
+            return True
+        if not self._sensed_kind:
+            ev["result"] = refusal
         return False
 
     def _hold_mode(self, seg: SegmentGoal) -> None:
