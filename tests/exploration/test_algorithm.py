@@ -1364,8 +1364,11 @@ class _PostureRisk(ToyRisk):
         return out
 
 
-def _let_go_and_drive(config: ExplorationConfig) -> tuple[_WristAtItsEnd, Trace]:
-    robot = _WristAtItsEnd()
+def _let_go_and_drive(
+    config: ExplorationConfig, robot: _WristAtItsEnd | None = None
+) -> tuple[_WristAtItsEnd, Trace]:
+    """Let go of a handle (as if grasped before) and drive; ``robot`` defaults to a fresh wrist toy."""
+    robot = robot or _WristAtItsEnd()
     goal = PredicateSuccess({"open": lambda: True, "go": lambda: True})
     segs = [
         SegmentGoal("open", "manipulation", actions=(Action.ee([0, 0, 0.01]), Action.open_gripper())),
@@ -1440,17 +1443,7 @@ def test_a_turned_hand_step_sensed_failing_is_undone_and_the_next_is_scored_afre
                 self.wrist -= 2 * float(action.vector[4])
             return super().act(action)
 
-    robot = _Misplanned()
-    goal = PredicateSuccess({"open": lambda: True, "go": lambda: True})
-    segs = [
-        SegmentGoal("open", "manipulation", actions=(Action.ee([0, 0, 0.01]), Action.open_gripper())),
-        SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
-    ]
-    trace = Trace()
-    cfg = ExplorationConfig(sigma=0.0, hand_step_turns=(0.3, 0.6))
-    ex = Explorer(robot, _PostureRisk(robot), goal, cfg, trace=trace)
-    ex._handle_held = True
-    assert ex.run(segs).success
+    robot, trace = _let_go_and_drive(ExplorationConfig(hand_step_turns=(0.3, 0.6)), _Misplanned())
     steps = [(e["step"], e["executed"], "sensed" in e) for e in trace.of_type("drive_hand")]
     assert steps == [("back_out", False, False), ("back_out", False, True), ("back_out", True, False)]
     turns = [e["turn"] for e in trace.of_type("drive_hand")[1:]]
