@@ -1395,11 +1395,11 @@ def test_a_back_out_the_wrist_cannot_make_straight_is_made_with_the_tool_turned(
     # turned off: the refused back-out is all there is
     _, trace = _let_go_and_drive(ExplorationConfig(hand_step_turns=()))
     assert [(e["step"], e["executed"]) for e in trace.of_type("drive_hand")] == [("back_out", False)]
-    # without the robot's plans the head is read: every turned step scores 0.9, none runs
+    # a step the safety model refuses (here: without the robot's plans, the head's 0.9) is not turned
     _, trace = _let_go_and_drive(ExplorationConfig(kinematic_check=False))
     steps = trace.of_type("drive_hand")
     assert [(e["step"], e["executed"]) for e in steps] == [("back_out", False)]
-    assert steps[0]["turned"] == "none safe (lowest Q_safe 0.90)"
+    assert "kinematic" not in steps[0] and "turned" not in steps[0]
 
 
 def test_hand_step_turns_are_checked() -> None:

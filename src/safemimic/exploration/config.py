@@ -124,9 +124,10 @@ class ExplorationConfig:
     drive_back_off_max_ft_bin: int = 1  # only while the wrist's F/T bin is at most this (of 0-5: under a
     # quarter of the limit, a carried object's weight): a hand touching furniture is not dragged along
     handle_back_out: float = 0.12  # m
-    # Not in the paper: a refused hand step before a drive (the back-out, the lift) with the hand open is
-    # tried again with the tool turned about each of its axes by these angles, both signs (rad, each at
-    # most one action's 0.6), at most ``hand_step_tries`` of them, lowest Q_safe first; () turns it off.
+    # Not in the paper: a hand step before a drive (the back-out, the lift) that the kinematic check
+    # vetoes with the hand open is tried again with the tool turned about each of its axes by these
+    # angles, both signs (rad, each at most one action's 0.6), at most ``hand_step_tries`` of them,
+    # lowest Q_safe first; () turns it off. Not for a step the safety model refuses (measured worse).
     # After load_oven's opening the wrist rests at its limits and every straight back-out is vetoed.
     # (0.3, 0.6) measured worse than 0.3 alone (docs/exploration.md: 15 / 70 and 313 stages against 16 / 70
     # and 314): the 0.6 turns left the hand twisted for the segment after the drive. For these turned

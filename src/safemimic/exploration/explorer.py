@@ -981,15 +981,19 @@ class Explorer:
 
     def _hand_step(self, a: Action, what: str) -> bool:
         """Execute the drive's hand lift/lower/back-out ``a`` unless the SQF predicts it unsafe; traced.
-        Where a lift or back-out is refused (predicted unsafe, vetoed or sensed failing) with the hand
-        open, the same translation with the tool turned (``hand_step_turns``) is tried: see
-        :meth:`_turned_hand_step`."""
+        Where the kinematic check vetoes a lift or back-out with the hand open (a joint resting at or
+        running into its limit), the same translation with the tool turned (``hand_step_turns``) is
+        tried: see :meth:`_turned_hand_step`. A step the safety model refuses is not turned: that
+        refusal is about contact, not posture, and reading the plan instead of the joint-limit head
+        there (as a turned step does) let drives go on that lost the grasp after them (measured: 4 / 35
+        instead of 5 / 35 on the unseen seeds, store_in_drawer seed 302; docs/exploration.md)."""
         event = len(self.trace.events)  # _traced_step adds its event first
         if self._traced_step(a, "drive_hand", step=what):
             return True
-        if what == "lower" or not self.config.hand_step_turns or self._gripper_closed():
+        refused = self.trace.events[event]
+        if what == "lower" or "kinematic" not in refused or not self.config.hand_step_turns:
             return False  # (a lowering refused on arrival leaves the hand up, as before)
-        return self._turned_hand_step(a, what, self.trace.events[event])
+        return not self._gripper_closed() and self._turned_hand_step(a, what, refused)
 
     def _turned_hand_step(self, a: Action, what: str, refused: dict[str, Any]) -> bool:
         """The hand step ``a`` again with the tool turned (:meth:`_turned_variant`): after an opening the
