@@ -1365,9 +1365,10 @@ class _PostureRisk(ToyRisk):
 
 
 def _let_go_and_drive(
-    config: ExplorationConfig, robot: _WristAtItsEnd | None = None
+    config: ExplorationConfig, robot: _WristAtItsEnd | None = None, risk: type[_PostureRisk] = _PostureRisk
 ) -> tuple[_WristAtItsEnd, Trace]:
-    """Let go of a handle (as if grasped before) and drive; ``robot`` defaults to a fresh wrist toy."""
+    """Let go of a handle (as if grasped before) and drive; ``robot`` defaults to a fresh wrist toy,
+    scored by ``risk``."""
     robot = robot or _WristAtItsEnd()
     goal = PredicateSuccess({"open": lambda: True, "go": lambda: True})
     segs = [
@@ -1375,7 +1376,7 @@ def _let_go_and_drive(
         SegmentGoal("go", "navigation", actions=(Action.base(0.1),)),
     ]
     trace = Trace()
-    ex = Explorer(robot, _PostureRisk(robot), goal, dataclasses.replace(config, sigma=0.0), trace=trace)
+    ex = Explorer(robot, risk(robot), goal, dataclasses.replace(config, sigma=0.0), trace=trace)
     ex._handle_held = True  # as if the grasp before took the handle (``_hold_mode``)
     assert ex.run(segs).success
     return robot, trace
@@ -1449,3 +1450,17 @@ def test_a_turned_hand_step_sensed_failing_is_undone_and_the_next_is_scored_afre
     turns = [e["turn"] for e in trace.of_type("drive_hand")[1:]]
     np.testing.assert_allclose(turns, [[0.0, -0.3, 0.0], [0.0, -0.6, 0.0]], atol=1e-9)
     assert robot.wrist == pytest.approx(0.395)  # the failed turn was undone before the next ran
+
+
+def test_a_vetoed_hand_step_whose_turns_are_all_unsafe_is_noted_and_not_made() -> None:
+    class _NoTurns(_PostureRisk):  # every turn of the tool predicted to hit something
+        def risks(self, obs: Any, actions: np.ndarray) -> np.ndarray:
+            out = super().risks(obs, actions)
+            out[np.any(np.asarray(actions)[:, 3:6] != 0.0, axis=1), 0] = 0.9
+            return out
+
+    robot, trace = _let_go_and_drive(ExplorationConfig(), risk=_NoTurns)  # the drive goes on without it
+    steps = trace.of_type("drive_hand")
+    assert [(e["step"], e["executed"]) for e in steps] == [("back_out", False)]
+    assert "kinematic" in steps[0] and steps[0]["turned"] == "none safe (lowest Q_safe 0.90)"
+    np.testing.assert_allclose(robot.pos[:2], [0.0, 0.0], atol=1e-9)  # the hand never moved back
