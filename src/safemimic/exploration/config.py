@@ -131,9 +131,9 @@ class ExplorationConfig:
     # After load_oven's opening the wrist rests at its limits and every straight back-out is vetoed.
     # (0.3, 0.6) measured worse than 0.3 alone (docs/exploration.md, with the first version, which turned
     # refused steps too: 15 / 70 and 313 stages against 16 / 70 and 314): the 0.6 turns left the hand
-    # twisted for the segment after the drive. For these turned
-    # steps the joint-limit head is replaced by the kinematic check's verdict where the check clears them,
-    # whatever ``kinematic_replaces_head`` says (the head scored every step from that posture 0.8-1.0).
+    # twisted for the segment after the drive. For these turned steps the joint-limit head is replaced
+    # by the kinematic check's verdict where the check clears them, whatever ``kinematic_replaces_head``
+    # says (the head scored every step from that posture 0.8-1.0).
     hand_step_turns: tuple[float, ...] = (0.3,)
     hand_step_tries: int = 3
     # Not in the paper: a grasp's rise before its transit that is refused straight (predicted unsafe or

@@ -1028,8 +1028,9 @@ class Explorer:
         its arm motions (``kinematic_check``) and the plan also reads resting joints
         (``sensed_joint_rest``), the joint-limit head is not read for a variant the plan clears: the plan
         predicts its joint path, clearing it means any joint resting in its limit zone moves out, and the
-        head, which sees no joints, scored every step from such a posture 0.8-1.0 (load_oven seed 108).
-        (Every variant turns the tool, so every one is planned.)"""
+        head, which sees no joints, scored every step from such a posture 0.8-1.0 (load_oven seed 108;
+        :meth:`_risks` with ``plan_replaces_head``). (Every variant turns the tool, so every one is
+        planned.)"""
         pose = getattr(self.robot, "ee_pose", None)
         c = self.config
         if pose is None or not c.hand_step_turns:
@@ -1037,11 +1038,7 @@ class Explorer:
         axes = quat_to_matrix(pose()[3:])  # (3, 3) tool axes as columns, base frame
         turns = [s * t * axes[:, k] for k in range(3) for t in c.hand_step_turns for s in (1, -1)]
         cands = np.stack([Action.ee(a.ee_translation, r).vector for r in turns])  # (n, 10)
-        risks, vetoes = self._risks(self.robot.observe(), cands)  # (n, K)
-        planned = c.kinematic_check and c.sensed_joint_rest and self._kinematic.available
-        if planned and risks.shape[1] == len(FailureMode):
-            cleared = np.array([not v for v in vetoes])
-            risks[cleared, int(FailureMode.JOINT_LIMIT)] = 0.0
+        risks, vetoes = self._risks(self.robot.observe(), cands, plan_replaces_head=True)  # (n, K)
         q = self._q_safe(risks, cands)  # (n,)
         left = [int(i) for i in np.argsort(q, kind="stable") if int(i) not in skip]
         if not left:
@@ -1302,12 +1299,16 @@ class Explorer:
         risks, vetoes = self._risks(self.robot.observe(), a.vector[None])
         return risks[0], float(self._q_safe(risks, a.vector[None])[0]), vetoes[0]
 
-    def _risks(self, obs: Observation, actions: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    def _risks(
+        self, obs: Observation, actions: np.ndarray, plan_replaces_head: bool = False
+    ) -> tuple[np.ndarray, list[str]]:
         """(m, K) per-mode risks of the (m, 10) ``actions`` and why the kinematic check vetoes each ("" if
         it does not). The SQF's risks, except in the joint-limit column of the arm motions the robot can
         plan (``ExplorationConfig.kinematic_check``): 1 where the planned joint path enters a limit zone;
-        with ``kinematic_replaces_head`` 0 where it does not (the joint-limit failure is the robot's own
-        kinematics, which the plan predicts; the learned head sees no joint positions)."""
+        with ``kinematic_replaces_head``, or with ``plan_replaces_head`` where the check also reads
+        resting joints (``sensed_joint_rest``; the turned hand steps), 0 where it does not (the
+        joint-limit failure is the robot's own kinematics, which the plan predicts; the learned head sees
+        no joint positions)."""
         risks = np.asarray(self.risk.risks(obs, actions), dtype=np.float64)  # (m, K)
         vetoes = [""] * len(actions)
         c = self.config
@@ -1320,6 +1321,7 @@ class Explorer:
         # sensed_joint_rest) the zone itself: a joint the motion does not move is read, not predicted
         zone = c.sensed_joint_margin + c.kinematic_buffer
         rest = c.sensed_joint_margin if c.sensed_joint_rest else -np.inf
+        replace = c.kinematic_replaces_head or (plan_replaces_head and c.sensed_joint_rest)
         for i, a in enumerate(actions):
             act = Action(np.asarray(a, dtype=np.float64))
             if not act.moves_arm:
@@ -1327,7 +1329,7 @@ class Explorer:
             vetoes[i] = self._kinematic.veto(act, zone, rest)
             if vetoes[i]:
                 risks[i, jl] = 1.0
-            elif c.kinematic_replaces_head:
+            elif replace:
                 risks[i, jl] = 0.0
         return risks, vetoes
 
