@@ -1464,3 +1464,65 @@ def test_a_vetoed_hand_step_whose_turns_are_all_unsafe_is_noted_and_not_made() -
     assert [(e["step"], e["executed"]) for e in steps] == [("back_out", False)]
     assert "kinematic" in steps[0] and steps[0]["turned"] == "none safe (lowest Q_safe 0.90)"
     np.testing.assert_allclose(robot.pos[:2], [0.0, 0.0], atol=1e-9)  # the hand never moved back
+
+
+@dataclasses.dataclass
+class _SlidingPackage(ToyRobot):
+    """A toy whose package (seen as a few labelled points around ``package``, world frame; the base
+    moves by its twists, no turn) lands 0.2 m to the left when mode 0 lets it go: what a release the
+    backtrack cannot undo does to it."""
+
+    base: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    package: np.ndarray = dataclasses.field(default_factory=lambda: np.array([2.0, 0.0, 0.0]))
+
+    def observe(self, dense: bool = False) -> Any:
+        pts = self.package - np.r_[self.base[:2], 0.0] + np.array([[0.0, 0, 0], [0.02, 0, 0], [0, 0.02, 0]])
+        seg = np.full(3, 7, dtype=np.int32)
+        return dataclasses.replace(super().observe(dense), raw_points=pts, raw_segmentation=seg)
+
+    def act(self, action: Action) -> ActionOutcome:
+        if action.is_gripper and action.gripper_command > 0 and self.held_mode == 0:
+            self.package = self.package + np.array([0.0, 0.2, 0.0])
+        self.base = self.base + np.asarray(action.base_twist)
+        return super().act(action)
+
+
+def _regrasp(config: ExplorationConfig) -> tuple[_SlidingPackage, bool, Trace]:
+    robot = _SlidingPackage()
+    goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0, "lift": lambda: robot.pos[2] >= 0.09})
+    segs = [
+        SegmentGoal("grasp", "grasping", target_body=7, human_approach=np.array([1.0, 0, 0])),
+        SegmentGoal("lift", "manipulation", actions=(Action.ee([0, 0, 0.1]),)),
+    ]
+    trace = Trace()
+    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, config, trace=trace)
+    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
+    return robot, ex.run(segs).success, trace
+
+
+def test_a_target_moved_before_the_next_grasp_mode_is_followed_by_the_base() -> None:
+    robot, ok, trace = _regrasp(ExplorationConfig())
+    assert ok and robot.held_mode == 1
+    modes = trace.of_type("grasp_mode")
+    assert "follow" not in modes[0] and "base_move" not in modes[0]
+    np.testing.assert_allclose(modes[1]["follow"], [0.0, 0.2], atol=1e-9)
+    np.testing.assert_allclose(modes[1]["base_move"], [0.0, 0.2, 0.0], atol=1e-9)
+    np.testing.assert_allclose(robot.base, [0.0, 0.2, 0.0], atol=1e-9)
+    # off, or a move under the threshold: the next mode is planned from where the robot stands
+    for cfg in (
+        ExplorationConfig(regrasp_follow=False),
+        ExplorationConfig(regrasp_follow_min=0.25, regrasp_follow_max=0.3),
+    ):
+        robot, ok, trace = _regrasp(cfg)
+        assert ok and "follow" not in trace.of_type("grasp_mode")[1]
+        np.testing.assert_allclose(robot.base, 0.0, atol=1e-9)
+
+
+def test_regrasp_follow_settings_are_checked() -> None:
+    for bad in (
+        {"regrasp_follow_min": -0.1},
+        {"regrasp_follow_min": 0.5},
+        {"regrasp_follow_max": float("inf")},
+    ):
+        with pytest.raises(ValueError, match="regrasp_follow"):
+            ExplorationConfig(**bad)  # type: ignore[arg-type]

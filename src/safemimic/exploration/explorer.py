@@ -137,6 +137,7 @@ class _GraspContext:
     modes: list[GraspCandidate]
     mark: int  # stack length before this grasp segment executed anything
     executed: list[GraspCandidate] = field(default_factory=list)  # the grasps tried so far
+    centre: np.ndarray | None = None  # (3,) the target's seen points' centroid (base frame) at detection
 
     @property
     def tried(self) -> int:
@@ -1081,8 +1082,9 @@ class Explorer:
         return self._sensed_failure(out, before)
 
     # -- grasping -------------------------------------------------------------------------------------
-    def _grasp_modes(self, seg: SegmentGoal) -> list[GraspCandidate]:
-        obs = self._grasp_view(seg)
+    def _grasp_modes(self, seg: SegmentGoal, obs: Observation | None = None) -> list[GraspCandidate]:
+        """The grasp modes of ``seg``'s target seen in ``obs`` (default: a fresh :meth:`_grasp_view`)."""
+        obs = obs if obs is not None else self._grasp_view(seg)
         keep = self._reachable if self.config.grasp_reach_filter else None
         modes = self.grasp_sampler.modes(
             obs, seg.target_body, seg.human_approach, self.config.num_grasp_modes, seg.target_geom, keep
@@ -1130,13 +1132,33 @@ class Explorer:
         assert obs.raw_segmentation is not None
         return int(np.count_nonzero(obs.raw_segmentation == seg.target_body))
 
+    @staticmethod
+    def _target_centre(obs: Observation, seg: SegmentGoal) -> np.ndarray | None:
+        """(3,) centroid (base frame) of the target's (or its part's) points in the dense ``obs``, None
+        if it has none or the observation carries no labels."""
+        if obs.raw_points is None:
+            return None
+        if seg.target_geom >= 0 and obs.raw_geoms is not None:
+            mask = obs.raw_geoms == seg.target_geom
+        elif obs.raw_segmentation is not None:
+            mask = obs.raw_segmentation == seg.target_body
+        else:
+            return None
+        if not np.any(mask):
+            return None
+        return np.asarray(obs.raw_points, dtype=np.float64)[mask].mean(axis=0)
+
     def _transits(self) -> list[tuple[float, float]]:
         """(distance back along the approach, lift above it) of the transit pose, preferred first."""
         c = self.config
         return [(c.transit_distance, 0.0), (c.transit_distance, c.transit_lift), (c.pregrasp_distance, 0.0)]
 
     def _reach_grasp(
-        self, g: GraspCandidate, twins: bool = True, first_offset: int = 0
+        self,
+        g: GraspCandidate,
+        twins: bool = True,
+        first_offset: int = 0,
+        follow: np.ndarray | None = None,
     ) -> tuple[Any, np.ndarray | None, np.ndarray, tuple[float, float]]:
         """IK for the transit posture of ``g``, moving the base a little if the arm alone cannot reach it.
 
@@ -1147,7 +1169,9 @@ class Explorer:
         manipulation: the robot steps back or sideways to fit a grasp mode, as a person would). With
         ``twins=False`` only ``g.pose`` itself is planned, not its half-turn twin. ``first_offset``
         counts places to stand: 0 is where the robot is, k >= 1 is ``grasp_base_offsets[k - 1]``; the
-        search starts there, and ``_reach_offset`` is set to the place after the one returned (to go
+        search starts there (``follow`` (2,) m, base frame: first the base moved by that much, the
+        target's displacement since it was first seen, ``regrasp_follow``; then the search from where the
+        robot is), and ``_reach_offset`` is set to the place after the one returned (to go
         on from there; past the end when nothing or the current place was returned)."""
         c = self.config
 
@@ -1210,6 +1234,13 @@ class Explorer:
 
         q_now = self.robot.joint_command
         self._reach_offset = len(c.grasp_base_offsets)
+        if follow is not None:
+            moved = g.pose.copy()
+            moved[:2] = moved[:2] - follow  # the grasp seen from the base moved with the target
+            sol, pose, transit = best(moved, 12, self._transits(), check=True)
+            if sol is not None:
+                self._reach_offset = 0  # refused: the usual search, from where the robot stands
+                return sol, np.array([follow[0], follow[1], 0.0]), pose, transit
         if first_offset == 0:
             sol, pose, transit = best(g.pose, 12, self._transits(), check=True)
             if sol is not None:
@@ -1420,7 +1451,9 @@ class Explorer:
             return False
         return True
 
-    def _execute_grasp(self, g: GraspCandidate, mode: int, twins: bool = True) -> bool:
+    def _execute_grasp(
+        self, g: GraspCandidate, mode: int, twins: bool = True, follow: np.ndarray | None = None
+    ) -> bool:
         """Transit to a pose clear of the object (a joint move whose sweep is checked against the cloud;
         if blocked, an SQF-checked rise first, then the joint move or, still blocked, a straight-line
         end-effector path), then SQF-checked end-effector actions down the lift and along the approach,
@@ -1433,7 +1466,8 @@ class Explorer:
         too, with ``turned_grasp_rise``, to a rise with the tool turned from where the rise was refused.
         If the descent or approach drove a joint into its limit (sensed, or vetoed by the kinematic check),
         ``_twin_retry`` is set to the grasp's half-turn twin, which turns the wrist the other way (not
-        with ``twins=False``, which plans ``g.pose`` only)."""
+        with ``twins=False``, which plans ``g.pose`` only). ``follow`` (2,): the target's displacement
+        since it was first seen (:meth:`_reach_grasp`)."""
         self._grasp_epoch += 1
         self._twin_retry = None
         ev = self.trace.add(
@@ -1449,7 +1483,9 @@ class Explorer:
         obs = self.robot.observe()
         if obs.gripper_opening < self.config.released_opening:
             self._do_action(Action.open_gripper(), count=False)
-        sol, base_move, pose, (dist, lift) = self._reach_grasp(g, twins)
+        sol, base_move, pose, (dist, lift) = self._reach_grasp(g, twins, follow=follow)
+        if follow is not None:
+            ev["follow"] = [float(follow[0]), float(follow[1])]
         if sol is None:
             ev["result"] = "unreachable"
             return False
@@ -1563,18 +1599,21 @@ class Explorer:
         while ctx.modes:
             planned = ctx.modes.pop(0)
             g = planned
+            follow = None
             if ctx.tried > 0:
                 # The fresh candidate nearest the planned mode (the modes' pose distance), never one
                 # that repeats a grasp already tried (two planned modes could both be nearest to it).
-                fresh = [f for f in self._grasp_modes(seg) if not _repeats(f, ctx.executed)]
+                obs = self._grasp_view(seg)
+                fresh = [f for f in self._grasp_modes(seg, obs) if not _repeats(f, ctx.executed)]
                 if fresh:
                     g = fresh[int(np.argmin(pose_distance_matrix([planned, *fresh])[0, 1:]))]
                 elif _repeats(planned, ctx.executed):
                     continue  # nothing new to try for this mode
                 self.grasp_switches += 1
+                follow = self._follow(ctx, seg, obs)
             mode = ctx.tried
             ctx.executed.append(g)
-            if self._execute_grasp(g, mode):
+            if self._execute_grasp(g, mode, follow=follow):
                 return True
             self._unwind(ctx.mark)
             twin = self._twin_retry
@@ -1583,6 +1622,20 @@ class Explorer:
                     return True
                 self._unwind(ctx.mark)
         return False
+
+    def _follow(self, ctx: _GraspContext, seg: SegmentGoal, obs: Observation) -> np.ndarray | None:
+        """(2,) m, base frame: how far the target object has moved since ``ctx`` first saw it (its
+        points' centroid in ``obs``), if at least ``regrasp_follow_min`` and at most
+        ``regrasp_follow_max`` (``regrasp_follow``); None otherwise, for a handle (a part, whose
+        mechanism moved it), or if either view has none of its points."""
+        c = self.config
+        if not c.regrasp_follow or seg.target_geom >= 0:  # a handle moves with its mechanism: not followed
+            return None
+        now = self._target_centre(obs, seg)
+        if ctx.centre is None or now is None:
+            return None
+        d = (now - ctx.centre)[:2]
+        return d if c.regrasp_follow_min <= float(np.linalg.norm(d)) <= c.regrasp_follow_max else None
 
     # -- the run --------------------------------------------------------------------------------------
     def run(self, segments: list[SegmentGoal]) -> ExplorationResult:
@@ -1601,7 +1654,13 @@ class Explorer:
                 self._segment_actions = 0
                 if seg.kind == GRASPING:
                     self._hold_mode(seg)
-                    ctx = _GraspContext(index=i, modes=self._grasp_modes(seg), mark=len(self.stack))
+                    view = self._grasp_view(seg)
+                    ctx = _GraspContext(
+                        index=i,
+                        modes=self._grasp_modes(seg, view),
+                        mark=len(self.stack),
+                        centre=self._target_centre(view, seg),
+                    )
                     if not self._next_grasp(ctx, seg):
                         stopped = f"no grasp mode of {seg.name} worked"
                         break

@@ -15,7 +15,9 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
 * ``backtrack``: ``segment``, ``to`` (``step`` | ``segment`` | ``grasp``), ``reason`` ("no safe
   continuation", "sensed failure: ..." for the sensed-failure reflex, "known dead end" where the same
   depth already failed from this state, ...);
-* ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``;
+* ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``, and
+  where they apply ``base_move`` ([3] body twist made first) and ``follow`` ([2] m, base frame: how far
+  the object had moved since it was first seen, ``regrasp_follow``);
 * ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment);
 * ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection), or ``pans``,
   ``tilt`` and ``reason`` "held object" (the head turned to the tool for a place's alignment);
