@@ -63,17 +63,23 @@ def test_backtracks_by_inverse_actions_when_stuck() -> None:
     assert [e["to"] for e in trace.of_type("backtrack")] == ["step"]
 
 
-def test_switches_grasp_mode_when_post_grasp_exploration_fails() -> None:
-    robot = ToyRobot()
+def _grasp_then_lift(robot: ToyRobot, config: ExplorationConfig) -> tuple[Any, Trace]:
+    """Grasp (toy modes 0-2, the human's approach +x) then lift 10 cm, which mode 0 may not: the run's
+    result and trace."""
     goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0, "lift": lambda: robot.pos[2] >= 0.09})
     segs = [
         SegmentGoal("grasp", "grasping", target_body=7, human_approach=np.array([1.0, 0, 0])),
         SegmentGoal("lift", "manipulation", actions=(Action.ee([0, 0, 0.1]),)),
     ]
     trace = Trace()
-    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, ExplorationConfig(), trace=trace)
+    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, config, trace=trace)
     ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
-    res = ex.run(segs)
+    return ex.run(segs), trace
+
+
+def test_switches_grasp_mode_when_post_grasp_exploration_fails() -> None:
+    robot = ToyRobot()
+    res, trace = _grasp_then_lift(robot, ExplorationConfig())
     assert res.success and robot.held_mode == 1
     assert res.grasp_switches == 1
     kinds = [e["to"] for e in trace.of_type("backtrack")]
@@ -1489,15 +1495,8 @@ class _SlidingPackage(ToyRobot):
 
 def _regrasp(config: ExplorationConfig) -> tuple[_SlidingPackage, bool, Trace]:
     robot = _SlidingPackage()
-    goal = PredicateSuccess({"grasp": lambda: robot.held_mode >= 0, "lift": lambda: robot.pos[2] >= 0.09})
-    segs = [
-        SegmentGoal("grasp", "grasping", target_body=7, human_approach=np.array([1.0, 0, 0])),
-        SegmentGoal("lift", "manipulation", actions=(Action.ee([0, 0, 0.1]),)),
-    ]
-    trace = Trace()
-    ex = Explorer(robot, ToyRisk(robot, forbid_mode=0), goal, config, trace=trace)
-    ex.grasp_sampler = ToyGrasps()  # type: ignore[assignment]
-    return robot, ex.run(segs).success, trace
+    res, trace = _grasp_then_lift(robot, config)
+    return robot, res.success, trace
 
 
 def test_a_target_moved_before_the_next_grasp_mode_is_followed_by_the_base() -> None:
