@@ -1519,9 +1519,9 @@ def test_a_target_moved_before_the_next_grasp_mode_is_followed_by_the_base() -> 
 
 def test_regrasp_follow_settings_are_checked() -> None:
     for bad in (
-        {"regrasp_follow_min": -0.1},
+        {"regrasp_follow_min": 0.0},
         {"regrasp_follow_min": 0.5},
-        {"regrasp_follow_max": float("inf")},
+        {"regrasp_follow_max": 1.5},
     ):
         with pytest.raises(ValueError, match="regrasp_follow"):
             ExplorationConfig(**bad)  # type: ignore[arg-type]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from safemimic.world.action import MAX_EE_ROTATION, MAX_EE_TRANSLATION
+from safemimic.world.action import MAX_BASE_TRANSLATION, MAX_EE_ROTATION, MAX_EE_TRANSLATION
 from safemimic.world.observation import NUM_FT_BINS
 
 
@@ -267,17 +267,18 @@ class ExplorationConfig:
     # offset that reaches the grasp, up to this many repositionings per grasp (ours: the first offset that
     # reached the faucet in fill_pot ran the base into the counter, and the mode was given up).
     grasp_base_tries: int = 3
-    # Follow a moved target (ours, not in the paper): when a later segment's failure brings the search
-    # back to the grasp (the next mode), the target object (not a handle) is seen afresh, and if its
-    # points' centroid moved ``regrasp_follow_min`` to ``regrasp_follow_max`` m since it was first seen,
-    # the next mode is first planned from the base moved by that much (an SQF-checked repositioning, as
-    # for an unreachable mode), so the object is where it stood relative to the robot then. A release is
-    # the one action the backtrack does not undo: boxing's place let the package go beside the box, and
-    # the top-down modes were then planned for a package 21-28 cm to the robot's left (development seeds
-    # 116, 125, 129), where the arm's joints vetoed them.
+    # Follow a moved target (ours, not in the paper): from a grasp segment's second mode on (a later
+    # segment's failure brought the search back, or a mode failed), the target object (not a handle) is
+    # seen afresh, and if its points' centroid moved ``regrasp_follow_min`` to ``regrasp_follow_max`` m
+    # since it was first seen, the mode is first planned from the base moved by that much (an
+    # SQF-checked repositioning, as for an unreachable mode, one of the ``grasp_base_tries``), so the
+    # object is where it stood relative to the robot then. A release is the one action the backtrack
+    # does not undo: boxing's place let the package go beside the box, and the top-down modes were then
+    # planned for a package 21-28 cm to the robot's left (development seeds 116, 125, 129), where the
+    # arm's joints vetoed them.
     regrasp_follow: bool = True
     regrasp_follow_min: float = 0.1  # m (the seen points' centroid shifts a few cm with the view)
-    regrasp_follow_max: float = 0.3  # m: as far as the grasp's base offsets go
+    regrasp_follow_max: float = 0.3  # m: as far as the grasp's base offsets go along an axis
     grasp_base_offsets: tuple[tuple[float, float], ...] = tuple(
         sorted(
             ((0.1 * i, 0.1 * j) for i in range(-3, 4) for j in range(-3, 4) if (i, j) != (0, 0)),
@@ -341,13 +342,11 @@ class ExplorationConfig:
                 f"hand_step_turns must be angles in (0, {MAX_EE_ROTATION}] rad and hand_step_tries >= 1; "
                 f"got {self.hand_step_turns} and {self.hand_step_tries}"
             )
-        if not (
-            0.0 <= self.regrasp_follow_min <= self.regrasp_follow_max
-            and math.isfinite(self.regrasp_follow_max)
-        ):
+        if not 0.0 < self.regrasp_follow_min <= self.regrasp_follow_max <= MAX_BASE_TRANSLATION:
             raise ValueError(
-                "regrasp_follow_min and regrasp_follow_max must be finite with 0 <= min <= max (m), got "
-                f"{self.regrasp_follow_min} and {self.regrasp_follow_max}"
+                "regrasp_follow_min and regrasp_follow_max must satisfy 0 < min <= max <= "
+                f"{MAX_BASE_TRANSLATION} m (one base action), got {self.regrasp_follow_min} and "
+                f"{self.regrasp_follow_max}"
             )
         if not 0.0 <= self.handle_back_out <= 0.15:
             raise ValueError(

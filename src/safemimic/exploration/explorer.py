@@ -1237,7 +1237,9 @@ class Explorer:
         if follow is not None:
             moved = g.pose.copy()
             moved[:2] = moved[:2] - follow  # the grasp seen from the base moved with the target
-            sol, pose, transit = best(moved, 12, self._transits(), check=True)
+            # (no sweep check: the cloud is seen from where the base stands; the execution checks the
+            # sweep after the move, as for the offsets below)
+            sol, pose, transit = best(moved, 12, self._transits())
             if sol is not None:
                 self._reach_offset = 0  # refused: the usual search, from where the robot stands
                 return sol, np.array([follow[0], follow[1], 0.0]), pose, transit
@@ -1607,10 +1609,10 @@ class Explorer:
                 fresh = [f for f in self._grasp_modes(seg, obs) if not _repeats(f, ctx.executed)]
                 if fresh:
                     g = fresh[int(np.argmin(pose_distance_matrix([planned, *fresh])[0, 1:]))]
+                    follow = self._follow(ctx, seg, obs)  # (a planned pose is where the object was)
                 elif _repeats(planned, ctx.executed):
                     continue  # nothing new to try for this mode
                 self.grasp_switches += 1
-                follow = self._follow(ctx, seg, obs)
             mode = ctx.tried
             ctx.executed.append(g)
             if self._execute_grasp(g, mode, follow=follow):
@@ -1618,7 +1620,7 @@ class Explorer:
             self._unwind(ctx.mark)
             twin = self._twin_retry
             if twin is not None:  # the wrist ran into its limit: the same grasp turned half a turn
-                if self._execute_grasp(twin, mode, twins=False):
+                if self._execute_grasp(twin, mode, twins=False, follow=follow):
                     return True
                 self._unwind(ctx.mark)
         return False

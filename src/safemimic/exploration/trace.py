@@ -17,7 +17,8 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   depth already failed from this state, ...);
 * ``grasp_mode``: ``segment``, ``mode`` (index), ``pose`` ([7]), ``approach`` ([3]), ``result``, and
   where they apply ``base_move`` ([3] body twist made first) and ``follow`` ([2] m, base frame: how far
-  the object had moved since it was first seen, ``regrasp_follow``);
+  the object had moved since it was first seen, ``regrasp_follow``; recorded whether or not the
+  move was made);
 * ``segment``: ``segment``, ``name``, ``success`` (bool), ``actions`` (executed in the segment);
 * ``look``: ``segment``, ``pans`` (head pan angles, rad, scanned for grasp detection), or ``pans``,
   ``tilt`` and ``reason`` "held object" (the head turned to the tool for a place's alignment);
