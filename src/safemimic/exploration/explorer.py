@@ -1126,25 +1126,27 @@ class Explorer:
         return merged_views(views)
 
     @staticmethod
-    def _target_points(obs: Observation, seg: SegmentGoal) -> int:
+    def _target_mask(obs: Observation, seg: SegmentGoal) -> np.ndarray | None:
+        """(P,) bool: which raw points of ``obs`` are the target's part (``target_geom``, where the
+        observation labels geoms) or the target body; None if the observation carries no such labels."""
         if seg.target_geom >= 0 and obs.raw_geoms is not None:
-            return int(np.count_nonzero(obs.raw_geoms == seg.target_geom))
-        assert obs.raw_segmentation is not None
-        return int(np.count_nonzero(obs.raw_segmentation == seg.target_body))
+            return np.asarray(obs.raw_geoms == seg.target_geom)
+        if obs.raw_segmentation is not None:
+            return np.asarray(obs.raw_segmentation == seg.target_body)
+        return None
 
-    @staticmethod
-    def _target_centre(obs: Observation, seg: SegmentGoal) -> np.ndarray | None:
+    @classmethod
+    def _target_points(cls, obs: Observation, seg: SegmentGoal) -> int:
+        mask = cls._target_mask(obs, seg)
+        assert mask is not None
+        return int(np.count_nonzero(mask))
+
+    @classmethod
+    def _target_centre(cls, obs: Observation, seg: SegmentGoal) -> np.ndarray | None:
         """(3,) centroid (base frame) of the target's (or its part's) points in the dense ``obs``, None
         if it has none or the observation carries no labels."""
-        if obs.raw_points is None:
-            return None
-        if seg.target_geom >= 0 and obs.raw_geoms is not None:
-            mask = obs.raw_geoms == seg.target_geom
-        elif obs.raw_segmentation is not None:
-            mask = obs.raw_segmentation == seg.target_body
-        else:
-            return None
-        if not np.any(mask):
+        mask = cls._target_mask(obs, seg)
+        if obs.raw_points is None or mask is None or not np.any(mask):
             return None
         return np.asarray(obs.raw_points, dtype=np.float64)[mask].mean(axis=0)
 
