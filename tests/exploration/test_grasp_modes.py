@@ -5,9 +5,15 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from safemimic.exploration.explorer import Explorer, SegmentGoal, flipped
-from safemimic.exploration.grasp_modes import GraspCandidate, GraspModeSampler, GraspSamplerConfig
+from safemimic.exploration.grasp_modes import (
+    GraspCandidate,
+    GraspModeSampler,
+    GraspSamplerConfig,
+    quat_from_axes,
+)
 from safemimic.exploration.success import PredicateSuccess
 from safemimic.world.action import Action
 from safemimic.world.observation import Observation
@@ -133,6 +139,53 @@ def test_modes_come_from_the_kept_candidates_unless_none_is_kept() -> None:
     assert [
         g.pose.tolist() for g in GraspModeSampler().modes(obs, TARGET, human, k=3, keep=lambda g: False)
     ] == [g.pose.tolist() for g in unfiltered]
+
+
+def _tool(approach: np.ndarray, score: float) -> GraspCandidate:
+    """A candidate at a fixed point with the tool's z along ``approach`` (3,), closing axis horizontal."""
+    z = approach / np.linalg.norm(approach)
+    y = np.cross([0.0, 0.0, 1.0], z) if abs(z[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    y /= np.linalg.norm(y)
+    return GraspCandidate(np.r_[0.6, 0.0, 0.65, quat_from_axes(np.cross(y, z), y, z)], score)
+
+
+def test_a_mode_is_represented_from_its_core_not_its_border() -> None:
+    """Three tight clusters of approaches (top-down, frontal, from the left) and one high-scoring
+    candidate between the frontal and the left ones: the frontal mode is represented by a frontal
+    candidate (its core), not by that border candidate, which would put two modes side by side; with
+    ``mode_core`` 1 (the default) the whole cluster is searched."""
+    rng = np.random.default_rng(0)
+
+    def cluster(a: list[float], n: int, score: float) -> list[GraspCandidate]:
+        return [_tool(np.asarray(a) + rng.normal(0.0, 0.03, 3), score + 0.01 * i) for i in range(n)]
+
+    cands = (
+        cluster([0.0, 0.0, -1.0], 8, 1.0)
+        + cluster([1.0, 0.0, -0.2], 8, 0.8)
+        + cluster([0.1, 1.0, -0.2], 8, 1.2)
+        + [_tool(np.array([0.75, 0.66, -0.15]), 2.0)]  # between the frontal and the left clusters
+    )
+
+    class Fixed(GraspModeSampler):
+        def candidates(self, obs: Observation, body: int, geom: int = -1) -> list[GraspCandidate]:
+            return cands
+
+    obs = _obs(_box_surface((0.6, 0.0, 0.65), (0.025, 0.025, 0.05), 0.01), _table(0.6))
+    cored = Fixed(GraspSamplerConfig(mode_core=0.5)).modes(obs, TARGET, None, k=3)
+    front = [g for g in cored if g.approach[0] > 0.9]
+    assert len(cored) == 3 and len(front) == 1
+    assert (
+        min(
+            float(np.arccos(np.clip(a.approach @ b.approach, -1, 1)))
+            for a, b in [(cored[0], cored[1]), (cored[0], cored[2]), (cored[1], cored[2])]
+        )
+        > 0.8
+    )
+    whole = Fixed().modes(obs, TARGET, None, k=3)
+    assert any(abs(g.score - 2.0) < 1e-9 for g in whole)  # the border candidate wins its whole cluster
+    assert not any(abs(g.score - 2.0) < 1e-9 for g in cored)
+    with pytest.raises(ValueError, match="mode_core"):
+        GraspSamplerConfig(mode_core=0.0)
 
 
 def test_flipped_grasp_is_the_same_parallel_jaw_grasp() -> None:

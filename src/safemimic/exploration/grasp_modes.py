@@ -85,7 +85,20 @@ class GraspSamplerConfig:
     # 1 cm short of the real one)
     min_approach_z: float = -1.0  # approach z component >= this (-1: straight down allowed)
     max_approach_z: float = 0.35  # no approaches from below
+    # A mode is represented by its best-scoring member among this fraction of its members nearest the
+    # medoid (1.0: the whole cluster, the default). Not in the paper (it executes cluster centres). The
+    # whole cluster can let a mode's representative sit at its border, next to another mode's (shelving
+    # seed 102: the frontal side grasps' cluster was represented by a grasp from the left, 56 deg from
+    # its medoid). Measured with 0.5 on 100 development trials: 28 instead of 27 successes (boxing 100-129
+    # 23 instead of 21 / 30; store_in_drawer seed 108 lost its item grasp) but 387 instead of 404 stages,
+    # 7.0 % instead of 6.9 % unsafe; shelving got its frontal modes and still placed nothing (the torso
+    # at its top), so the default stays (docs/exploration.md).
+    mode_core: float = 1.0
     seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.mode_core <= 1.0:
+            raise ValueError(f"mode_core is a fraction of a cluster's members, in (0, 1]: {self.mode_core}")
 
 
 def quat_from_axes(x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
@@ -279,12 +292,17 @@ class GraspModeSampler:
             dist = pose_distance_matrix(cands)
             res = kmedoids.fasterpam(dist, k, random_state=self.config.seed, n_cpu=1)
             labels = np.asarray(res.labels)
-            # Each mode is represented by its best-scoring member (the medoid is merely central: on a
-            # long handle it can be a poor grasp while its cluster holds good ones).
+            # Each mode is represented by the best-scoring member of its core (the medoid is merely
+            # central: on a long handle it can be a poor grasp while its cluster holds good ones).
             modes = []
             for j, med in enumerate(res.medoids):
                 members = np.flatnonzero(labels == j)
-                rep = max(members, key=lambda i: cands[int(i)].score) if members.size else med
+                if members.size:  # the core: the members nearest the medoid
+                    core = members[np.argsort(dist[med, members], kind="stable")]
+                    core = core[: max(1, int(np.ceil(self.config.mode_core * core.size)))]
+                    rep = max(core, key=lambda i: cands[int(i)].score)
+                else:
+                    rep = med
                 modes.append(cands[int(rep)])
             if h is not None:
                 # The human's mode is represented by its candidate closest to the human grasp, not by the
