@@ -46,3 +46,28 @@ def test_warnings_print_as_one_line(tmp_path, capsys) -> None:  # type: ignore[n
         warnings.warn("an interrupted write was dropped", stacklevel=1)
     assert warnings.showwarning is before
     assert capsys.readouterr().err == "safemimic collect: warning: an interrupted write was dropped\n"
+
+
+def test_a_closed_pipe_ends_quietly() -> None:
+    """``safemimic info --json | head -c 10``: the reader gone before the output is written gives no
+    traceback, and the exit status a shell tool killed by the broken pipe gives."""
+    import subprocess
+    import sys
+
+    p = subprocess.Popen(
+        [sys.executable, "-m", "safemimic.cli.main", "info", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    assert p.stdout is not None and p.stderr is not None
+    p.stdout.close()  # before the child has imported anything, so its first write meets a closed pipe
+    err = p.stderr.read().decode()
+    assert p.wait(timeout=120) == 141
+    assert "Traceback" not in err and "BrokenPipeError" not in err
+
+
+def test_help_lists_every_registered_method() -> None:
+    from safemimic.cli.options import METHOD_NAMES
+    from safemimic.evaluation.methods import METHODS
+
+    assert tuple(METHODS) == METHOD_NAMES

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from safemimic.cli.options import add_safety_arguments
+from safemimic.cli.options import METHOD_NAMES, add_safety_arguments
 
 HELP = (
     "Run SafeMimic and the baselines over tasks x methods x trials; write results.json/.md and success.png."
@@ -21,7 +21,12 @@ def _csv(value: str) -> list[str]:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tasks", default="all", help="comma-separated task names or 'all'")
-    parser.add_argument("--methods", default="all", help="comma-separated methods or 'all'")
+    parser.add_argument(
+        "--methods",
+        default="all",
+        help=f"comma-separated methods or 'all' ({', '.join(METHOD_NAMES)}; the IL two need policies in "
+        "runs/il: README, IL baselines)",
+    )
     parser.add_argument("--trials", type=int, default=5, help="trials per task and method (paper: 5)")
     parser.add_argument("--seed", type=int, default=0, help="first seed; trial k uses seed + k")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark"))

@@ -24,8 +24,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--seed",
         type=int,
         default=101,
-        help="trial seed; 101 is one on which boxing succeeds (of seeds 100-109, 101 and 102 do with "
-        "the raw SQF outputs: see the README's figures)",
+        help="trial seed; 101 is one on which boxing succeeds (it does on 21 of its development seeds "
+        "100-129 and 3 of the 5 unseen ones: see the README's figures)",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/demo"))
     add_safety_arguments(parser, calibration="raw")  # the benchmark's reading, the conservative one

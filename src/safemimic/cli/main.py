@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib
+import os
 import sys
 import warnings
 from collections.abc import Iterator, Sequence
@@ -69,8 +70,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     sub = argparse.ArgumentParser(prog=f"safemimic {verb}", description=getattr(module, "HELP", help_))
     module.add_arguments(sub)
     args = sub.parse_args(rest)
-    with _plain_warnings(verb):
-        return int(module.run(args))
+    try:
+        with _plain_warnings(verb):
+            return int(module.run(args))
+    except BrokenPipeError:
+        # the reader went away (``safemimic tasks --json | head``): no traceback; stdout goes to devnull so
+        # the interpreter's final flush cannot raise again (the recipe in Python's ``signal`` docs)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, what a shell tool killed by the broken pipe reports
 
 
 @contextlib.contextmanager

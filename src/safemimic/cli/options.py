@@ -12,6 +12,10 @@ from safemimic.evaluation.risk_loader import CALIBRATIONS, CAPPED_ODDS
 
 T = TypeVar("T")
 
+# The method names ``evaluation.methods.METHODS`` registers, for help texts (importing it loads torch and
+# the whole pipeline, ~2 s; a test keeps the two equal). The IL two need trained policies in ``runs/il``.
+METHOD_NAMES = ("safemimic", "direct_no_sqf", "direct_sqf", "explore_no_sqf", "il_all_safe", "il_successful")
+
 
 def add_safety_arguments(parser: argparse.ArgumentParser, calibration: str = "raw") -> None:
     """``--ckpt`` (the safety checkpoint) and ``--sqf-calibration`` (how its outputs are read)."""

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from safemimic.cli.options import add_safety_arguments
+from safemimic.cli.options import METHOD_NAMES, add_safety_arguments
 
 HELP = "Run SafeMimic (or a baseline) on one task: parse its demonstration, adapt, report."
 
@@ -15,7 +15,9 @@ HELP = "Run SafeMimic (or a baseline) on one task: parse its demonstration, adap
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", required=True, help="task name (see `safemimic tasks`)")
     parser.add_argument(
-        "--method", default="safemimic", help="safemimic | direct_no_sqf | direct_sqf | explore_no_sqf"
+        "--method",
+        default="safemimic",
+        help=f"{' | '.join(METHOD_NAMES)} (the IL two need policies in runs/il: README, IL baselines)",
     )
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--style", default="default", help="demonstrator style")
