@@ -71,3 +71,51 @@ def test_help_lists_every_registered_method() -> None:
     from safemimic.evaluation.methods import METHODS
 
     assert tuple(METHODS) == METHOD_NAMES
+
+
+def test_record_demo_keeps_an_existing_file_and_refuses_bad_numbers(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import pytest
+
+    mine = tmp_path / "existing.h5"
+    mine.write_text("precious")
+    assert main(["record-demo", "--task", "boxing", "--out", str(mine)]) == 2
+    assert "--overwrite" in capsys.readouterr().err and mine.read_text() == "precious"
+    assert main(["record-demo", "--task", "boxing", "--out", str(tmp_path)]) == 2
+    assert "is a folder" in capsys.readouterr().err
+    assert (
+        main(["record-demo", "--task", "boxing", "--out", str(tmp_path / "k.h5"), "--keyframes", "-1"]) == 2
+    )
+    with pytest.raises(SystemExit) as exc:  # argparse: the usage and the reason, exit 2
+        main(["record-demo", "--task", "boxing", "--out", str(tmp_path / "x.h5"), "--seed", "-1"])
+    assert exc.value.code == 2 and "seeds are >= 0" in capsys.readouterr().err
+
+
+def test_output_paths_are_checked_before_the_work(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    bench = ["benchmark", "--tasks", "boxing", "--methods", "direct_no_sqf", "--trials", "1"]
+    assert main([*bench, "--out", str(afile)]) == 2
+    assert "is a file" in capsys.readouterr().err and afile.read_text() == "x"
+    assert (
+        main(["benchmark", "--tasks", ",", "--methods", "direct_no_sqf", "--out", str(tmp_path / "b")]) == 2
+    )
+    assert "at least one name" in capsys.readouterr().err
+    run = ["run", "--task", "boxing", "--method", "direct_no_sqf"]
+    assert main([*run, "--trace", str(tmp_path)]) == 2
+    assert "--trace" in capsys.readouterr().err
+    assert main([*run, "--rerun", str(afile / "x.rrd")]) == 2
+    assert "--rerun" in capsys.readouterr().err
+    assert main(["demo", "--out", str(afile)]) == 2
+    assert "is a file" in capsys.readouterr().err
+
+
+def test_an_unforeseen_os_error_is_one_line_not_a_traceback(monkeypatch, capsys) -> None:  # type: ignore[no-untyped-def]
+    from safemimic.cli import info
+
+    def boom(args):  # type: ignore[no-untyped-def]
+        raise PermissionError(13, "Permission denied", "/root/x")
+
+    monkeypatch.setattr(info, "run", boom)
+    monkeypatch.delenv("SAFEMIMIC_TRACEBACK", raising=False)
+    assert main(["info"]) == 1
+    assert capsys.readouterr().err.strip() == "safemimic info: error: /root/x: Permission denied"

@@ -117,3 +117,29 @@ def test_bad_inputs_exit_2(data: Path, tmp_path: Path, capsys: pytest.CaptureFix
     assert "train-sqf" in _err(capsys)
     assert main(["eval-sqf", "--ckpt", str(tmp_path / "none.pt"), "--data", str(data)]) == 2
     assert "no such checkpoint" in _err(capsys)
+
+
+def test_train_sqf_never_writes_over_its_input_or_an_existing_file(
+    data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    before = data.read_bytes()
+    common = ["--epochs", "1", "--batch-size", "8", "--model-config", TINY_JSON, "--no-progress"]
+    assert main(["train-sqf", "--data", str(data), "--out", str(data), "--overwrite", *common]) == 2
+    assert "also an input" in _err(capsys)
+    assert data.read_bytes() == before
+    mine = tmp_path / "mine.pt"
+    mine.write_text("precious")
+    assert main(["train-sqf", "--data", str(data), "--out", str(mine), *common]) == 2
+    assert "exists" in _err(capsys) and mine.read_text() == "precious"
+    assert main(["train-sqf", "--data", str(data), "--out", str(mine), "--overwrite", *common]) == 0
+    load_checkpoint(mine)
+
+
+def test_a_text_file_as_checkpoint_is_a_clear_error(tmp_path: Path) -> None:
+    from safemimic.safety.checkpoint import CheckpointError
+
+    for text in ("abc", "hello", "j", "K"):  # each once ended in a different exception inside torch.load
+        p = tmp_path / "s.pt"
+        p.write_text(text)
+        with pytest.raises(CheckpointError, match="unreadable checkpoint"):
+            load_checkpoint(p)

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from safemimic.cli.options import METHOD_NAMES, add_safety_arguments
+from safemimic.cli.options import METHOD_NAMES, add_safety_arguments, out_dir_error, seed_int
 
 HELP = (
     "Run SafeMimic and the baselines over tasks x methods x trials; write results.json/.md and success.png."
@@ -28,7 +28,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "runs/il: README, IL baselines)",
     )
     parser.add_argument("--trials", type=int, default=5, help="trials per task and method (paper: 5)")
-    parser.add_argument("--seed", type=int, default=0, help="first seed; trial k uses seed + k")
+    parser.add_argument("--seed", type=seed_int, default=0, help="first seed; trial k uses seed + k")
     parser.add_argument("--out", type=Path, default=Path("runs/benchmark"))
     parser.add_argument(
         "--workers",
@@ -65,6 +65,15 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if args.trials < 1 or args.workers < 1:
         print("safemimic benchmark: --trials and --workers must be at least 1", file=sys.stderr)
+        return 2
+    if not tasks or not methods:
+        print(
+            "safemimic benchmark: --tasks and --methods need at least one name each (or all)", file=sys.stderr
+        )
+        return 2
+    bad_out = out_dir_error(args.out)
+    if bad_out:  # before the trials, not after them
+        print(f"safemimic benchmark: {bad_out}", file=sys.stderr)
         return 2
     try:
         risk = load_risk(

@@ -12,7 +12,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from safemimic.cli.options import add_safety_arguments
+from safemimic.cli.options import add_safety_arguments, out_dir_error, seed_int
 
 HELP = "SafeMimic end to end on the default task (parse the demo, adapt safely, report, write a Rerun file)."
 DEFAULT_TASK = "boxing"
@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default=DEFAULT_TASK)
     parser.add_argument(
         "--seed",
-        type=int,
+        type=seed_int,
         default=101,
         help="trial seed; 101 is one on which boxing succeeds (it does on 21 of its development seeds "
         "100-129 and 3 of the 5 unseen ones: see the README's figures)",
@@ -57,7 +57,10 @@ def run(args: argparse.Namespace) -> int:
     if args.task not in TASKS:
         print(f"safemimic demo: unknown task {args.task!r}; choose from {', '.join(TASKS)}", file=sys.stderr)
         return 2
-    args.out.mkdir(parents=True, exist_ok=True)
+    bad = out_dir_error(args.out)
+    if bad:
+        print(f"safemimic demo: {bad}", file=sys.stderr)
+        return 2
     ckpt = ensure_checkpoint(args.ckpt, args.out)
     ns = argparse.Namespace(
         task=args.task,

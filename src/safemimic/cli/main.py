@@ -79,6 +79,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 141  # 128 + SIGPIPE, what a shell tool killed by the broken pipe reports
+    except OSError as exc:
+        # a file the verb could not read or write that its own checks did not foresee: the message, not a
+        # traceback (SAFEMIMIC_TRACEBACK=1 shows it)
+        if os.environ.get("SAFEMIMIC_TRACEBACK"):
+            raise
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        print(f"safemimic {verb}: error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 1
 
 
 @contextlib.contextmanager

@@ -15,6 +15,8 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from safemimic.cli.options import out_dir_error, seed_int
+
 HELP = "Train the policy memory on SafeMimic's successes, or evaluate it (exploration with / without)."
 
 
@@ -36,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     t.add_argument("--records", type=Path, nargs="*", default=[], help="records .npz files to train on")
     t.add_argument("--tasks", default="", help="comma-separated tasks for initial runs, or 'q3' (paper's)")
     t.add_argument("--initial-trials", type=int, default=1, help="initial SafeMimic runs per task")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=seed_int, default=0)
     t.add_argument("--steps", type=int, default=None, help="gradient steps (default: MemoryTrainConfig)")
     t.add_argument("--horizon", type=int, default=None, help="longest predicted action sequence")
     t.add_argument("--text-encoder", default="minilm", help="minilm (all-MiniLM-L6-v2) | hash (smoke runs)")
@@ -52,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     e.add_argument("--tasks", default="q3", help="comma-separated tasks, or 'q3' (the paper's targets)")
     e.add_argument("--trials", type=int, default=3, help="evaluation trials per task (paper: 3)")
-    e.add_argument("--seed", type=int, default=100, help="trial k uses seed + k")
+    e.add_argument("--seed", type=seed_int, default=100, help="trial k uses seed + k")
     e.add_argument("--no-snap", action="store_true", help="use the raw predicted grasp, not the closest mode")
     e.add_argument("--ckpt", type=Path, default=None, help="safety checkpoint (default: the shipped one)")
     e.add_argument("--method", default="safemimic", choices=EXPLORERS, help=METHOD_HELP)
@@ -110,6 +112,11 @@ def _train(args: argparse.Namespace) -> int:
         return _fail("train needs --records R.npz or --tasks T1,T2 (initial SafeMimic runs)")
     if args.initial_trials < 1 or (args.steps is not None and args.steps < 1):
         return _fail("--initial-trials and --steps must be at least 1")
+    if args.horizon is not None and args.horizon < 1:
+        return _fail(f"--horizon must be at least 1, got {args.horizon}")
+    bad = out_dir_error(args.out)
+    if bad:
+        return _fail(bad)
     try:
         encoder = load_text_encoder(args.text_encoder)
     except ValueError as exc:
@@ -164,6 +171,9 @@ def _eval(args: argparse.Namespace) -> int:
 
     if args.trials < 1:
         return _fail("--trials must be at least 1")
+    bad = out_dir_error(args.out)
+    if bad:
+        return _fail(bad)
     targets, err = _targets(args.tasks)
     if err:
         return _fail(err)

@@ -61,3 +61,46 @@ def dataclass_overrides(cls: type[T], text: str | None, flag: str) -> T:
         raise ValueError(f"{flag}: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}")
     fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
     return cls(**fields)
+
+
+def seed_int(text: str) -> int:
+    """``type=`` for ``--seed``: an integer >= 0 (NumPy's generators take no negative seeds)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"seeds are >= 0, got {value}")
+    return value
+
+
+def out_file_error(
+    path: Path, flag: str = "--out", overwrite: bool = False, inputs: tuple[Path, ...] = ()
+) -> str | None:
+    """What is wrong with writing the file ``path`` (None: nothing; its folder is then created): a
+    folder, one of the run's own ``inputs``, an existing file without ``overwrite``, or a folder that
+    cannot be made."""
+    if str(path) == "":
+        return f"{flag} is empty; give a file name"
+    if path.is_dir():
+        return f"{flag} {path} is a folder; give a file name inside it"
+    if path.exists() and any(path.resolve() == p.resolve() for p in inputs if p.exists()):
+        return f"{flag} {path} is also an input of this command; writing it would destroy that input"
+    if path.exists() and not overwrite:
+        return f"{flag} {path} exists; choose another name, or pass --overwrite to replace it"
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot create the folder of {flag} {path}: {exc.strerror or exc}"
+    return None
+
+
+def out_dir_error(path: Path, flag: str = "--out") -> str | None:
+    """What is wrong with writing into the folder ``path`` (None: nothing; it is then created)."""
+    if path.exists() and not path.is_dir():
+        return f"{flag} {path} is a file; give a folder (it is created if missing)"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        return f"cannot create {flag} {path}: {exc.strerror or exc}"
+    return None

@@ -7,7 +7,7 @@ import json
 import sys
 from pathlib import Path
 
-from safemimic.cli.options import METHOD_NAMES, add_safety_arguments
+from safemimic.cli.options import METHOD_NAMES, add_safety_arguments, out_file_error, seed_int
 
 HELP = "Run SafeMimic (or a baseline) on one task: parse its demonstration, adapt, report."
 
@@ -19,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="safemimic",
         help=f"{' | '.join(METHOD_NAMES)} (the IL two need policies in runs/il: README, IL baselines)",
     )
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seed", type=seed_int, default=0)
     parser.add_argument("--style", default="default", help="demonstrator style")
     parser.add_argument("--layout", default=None, help="environment layout (shelving)")
     add_safety_arguments(parser)
@@ -54,6 +54,11 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
+    for flag, path in (("--trace", args.trace), ("--rerun", args.rerun)):
+        bad = out_file_error(path, flag, overwrite=True) if path is not None else None
+        if bad:  # before the run, not after it
+            print(f"safemimic run: {bad}", file=sys.stderr)
+            return 2
     memory = None
     memory_path = getattr(args, "memory", None)  # (callers building a Namespace may leave it out)
     if memory_path is not None:

@@ -84,6 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     parser.add_argument("--device", default="cpu", help="torch device, e.g. cpu or cuda (default cpu)")
+    parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--json", action="store_true", help="print a JSON summary instead of text")
 
@@ -96,7 +97,7 @@ def _fail(message: str) -> int:
 def run(args: argparse.Namespace) -> int:
     import torch
 
-    from safemimic.cli.options import dataclass_overrides
+    from safemimic.cli.options import dataclass_overrides, out_file_error
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.safety.dataset import SafetyDatasetError
     from safemimic.safety.model import SafetyModelConfig
@@ -119,6 +120,8 @@ def run(args: argparse.Namespace) -> int:
         if args.init is not None and args.model_config and json.loads(args.model_config):
             raise ValueError("--model-config cannot change the architecture of an --init checkpoint")
         device = torch.device(args.device)
+        if device.type == "cuda" and not torch.cuda.is_available():
+            raise ValueError(f"--device {args.device}: this torch build has no CUDA device; use --device cpu")
         if args.threads is not None:
             if args.threads < 1:
                 raise ValueError("--threads must be >= 1")
@@ -129,6 +132,10 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     if out.is_dir():
         return _fail(f"--out {out} is a directory; give a file name such as {out / 'sqf.pt'}")
+    inputs = tuple(Path(str(d).split("@")[0]) for d in args.data) + ((args.init,) if args.init else ())
+    bad = out_file_error(out, overwrite=getattr(args, "overwrite", False), inputs=inputs)
+    if bad:
+        return _fail(bad)
     try:  # fail now, not after an hour of training
         out.parent.mkdir(parents=True, exist_ok=True)
         probe = out.with_name(f".{out.name}.probe")

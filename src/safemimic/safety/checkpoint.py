@@ -25,7 +25,6 @@ import hashlib
 import json
 import os
 import pickle
-import zipfile
 from dataclasses import asdict, fields
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -145,7 +144,8 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
         raise CheckpointError(
             f"{p}: unreadable checkpoint, truncated or corrupt ({_short(exc)}); copy it again or {_RETRAIN}"
         ) from exc
-    except (RuntimeError, EOFError, OSError, ValueError, zipfile.BadZipFile) as exc:
+    except Exception as exc:  # any deserialisation failure (a text file can end in IndexError, KeyError,
+        # struct.error inside torch's legacy loader) means the same to the user: not a readable checkpoint
         raise CheckpointError(
             f"{p}: unreadable checkpoint, truncated or corrupt ({_short(exc)}); copy it again or {_RETRAIN}"
         ) from exc
