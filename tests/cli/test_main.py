@@ -119,3 +119,31 @@ def test_an_unforeseen_os_error_is_one_line_not_a_traceback(monkeypatch, capsys)
     monkeypatch.delenv("SAFEMIMIC_TRACEBACK", raising=False)
     assert main(["info"]) == 1
     assert capsys.readouterr().err.strip() == "safemimic info: error: /root/x: Permission denied"
+
+
+def test_json_overrides_of_the_wrong_kind_are_refused_up_front() -> None:
+    import pytest
+
+    from safemimic.cli.options import dataclass_overrides
+    from safemimic.safety.model import SafetyModelConfig
+    from safemimic.safety.planner import PlannerConfig
+
+    with pytest.raises(ValueError, match="pull_off_axis must be a number"):
+        dataclass_overrides(PlannerConfig, '{"pull_off_axis": "abc"}', "--planner")
+    with pytest.raises(ValueError, match="sa1_centroids must be a number"):
+        dataclass_overrides(SafetyModelConfig, '{"sa1_centroids": "abc"}', "--model-config")
+    assert (
+        dataclass_overrides(SafetyModelConfig, '{"sa1_centroids": 64}', "--model-config").sa1_centroids == 64
+    )
+
+
+def test_a_folder_where_a_file_is_read_is_called_a_folder(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import pytest
+
+    from safemimic.safety.checkpoint import CheckpointError, load_checkpoint
+    from safemimic.video.track import HumanTrack, TrackFormatError
+
+    with pytest.raises(CheckpointError, match="is a folder"):
+        load_checkpoint(tmp_path)
+    with pytest.raises(TrackFormatError, match="is a folder"):
+        HumanTrack.load(tmp_path)

@@ -76,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
     fraction = tc.heldout_fraction if args.heldout_fraction is None else args.heldout_fraction
     split_seed = tc.split_seed if args.split_seed is None else args.split_seed
     try:
+        if Path(args.data).is_dir():
+            raise SafetyDatasetError(f"{args.data} is a folder; give a dataset file (.h5)")
         if not Path(args.data).is_file():
             raise SafetyDatasetError(f"{args.data}: no such file")
         if args.split != "all" and fraction <= 0:

@@ -59,8 +59,32 @@ def dataclass_overrides(cls: type[T], text: str | None, flag: str) -> T:
     known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     if set(overrides) - known:
         raise ValueError(f"{flag}: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}")
+    defaults = {
+        f.name: f.default
+        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
+        if f.default is not dataclasses.MISSING
+    }
+    for k, v in overrides.items():
+        bad = _kind_error(defaults.get(k, dataclasses.MISSING), v)
+        if bad:
+            raise ValueError(f"{flag}: {k} must be {bad}, got {v!r}")
     fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}
     return cls(**fields)
+
+
+def _kind_error(default: Any, value: Any) -> str | None:
+    """What kind of JSON value a field with ``default`` takes, where ``value`` is not one (None: fine or
+    not known). Checked here because the dataclasses compare numbers only later, mid-run."""
+    if isinstance(default, bool):
+        return None if isinstance(value, bool) else "true or false"
+    if isinstance(default, int | float):
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+        return None if ok else "a number"
+    if isinstance(default, str):
+        return None if isinstance(value, str) else "a string"
+    if isinstance(default, tuple):
+        return None if isinstance(value, list) else "a JSON list"
+    return None
 
 
 def seed_int(text: str) -> int:

@@ -132,7 +132,8 @@ def load_checkpoint(path: str | Path, map_location: str | torch.device = "cpu") 
     """
     p = Path(path)
     if not p.is_file():
-        raise CheckpointError(f"{p}: no such checkpoint file; {_RETRAIN}")
+        what = " is a folder, not a checkpoint file" if p.is_dir() else ": no such checkpoint file"
+        raise CheckpointError(f"{p}{what}; {_RETRAIN}")
     try:
         payload = torch.load(p, map_location=map_location, weights_only=True)
     except pickle.UnpicklingError as exc:

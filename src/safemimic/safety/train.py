@@ -390,6 +390,10 @@ def train_from_file(
     if not paths:
         raise SafetyDatasetError("no dataset given; pass at least one file from `safemimic collect`")
     for path in paths:
+        if path.is_dir():
+            raise SafetyDatasetError(
+                f"{path} is a folder; give a dataset file (.h5) from `safemimic collect`"
+            )
         if not path.is_file():
             raise SafetyDatasetError(
                 f"{path}: no such file; collect one with `safemimic collect --out {path}`"

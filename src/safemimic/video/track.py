@@ -374,6 +374,8 @@ class HumanTrack:
         import h5py
 
         path = Path(path)
+        if path.is_dir():
+            raise TrackFormatError(f"{path} is a folder; give the path of a human track file (.h5)")
         if not path.is_file():
             raise TrackFormatError(f"{path}: no such file; give the path of a human track (.h5)")
         try:
