@@ -34,6 +34,7 @@ def test_one_trial_benchmark(tmp_path: Path) -> None:
     assert "Final success" in (tmp_path / "out" / "results.md").read_text()
     assert 0 <= cell["caused_unsafe_actions"] <= cell["unsafe_actions"]
     assert data["overall"]["direct_no_sqf"]["caused_unsafe_rate"] is not None
+    assert data["config"]["exploration_overrides"] == {}  # the defaults: nothing ablated
     # results written before failure onsets were recorded: the column reads unknown, not 0
     from safemimic.evaluation.benchmark import markdown, overall
 
@@ -91,3 +92,13 @@ def test_an_il_baseline_that_does_not_apply_ends_its_cell() -> None:
     cells = _cells(jobs, done)
     assert [r.seed for r in cells["boxing"]["il_all_safe"]] == [0]
     assert [r.seed for r in cells["boxing"]["direct_no_sqf"]] == [0, 1, 2]
+
+
+def test_the_benchmark_cli_takes_exploration_overrides_and_refuses_bad_ones(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    from safemimic.cli.main import main
+
+    base = ["benchmark", "--tasks", "boxing", "--methods", "direct_no_sqf", "--out", str(tmp_path / "b")]
+    assert main([*base, "--exploration", '{"risk_tye": 0.05}']) == 2
+    assert "unknown fields ['risk_tye']" in capsys.readouterr().err
+    assert main([*base, "--exploration", '{"risk_tie": "wide"}']) == 2
+    assert "risk_tie must be a number" in capsys.readouterr().err

@@ -38,6 +38,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     add_safety_arguments(parser)
     parser.add_argument(
+        "--exploration",
+        default=None,
+        metavar="JSON",
+        help="ExplorationConfig fields to change, for an ablation, e.g. '{\"risk_tie\": 0.05}' "
+        "(safemimic/exploration/config.py; results.json records them)",
+    )
+    parser.add_argument(
         "--experiment",
         default="tasks",
         choices=["tasks", "users-envs"],
@@ -71,6 +78,14 @@ def run(args: argparse.Namespace) -> int:
             "safemimic benchmark: --tasks and --methods need at least one name each (or all)", file=sys.stderr
         )
         return 2
+    from safemimic.cli.options import dataclass_overrides
+    from safemimic.exploration.config import ExplorationConfig
+
+    try:
+        exploration = dataclass_overrides(ExplorationConfig, args.exploration, "--exploration")
+    except (ValueError, TypeError) as exc:
+        print(f"safemimic benchmark: {exc}", file=sys.stderr)
+        return 2
     bad_out = out_dir_error(args.out)
     if bad_out:  # before the trials, not after them
         print(f"safemimic benchmark: {bad_out}", file=sys.stderr)
@@ -99,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
         out=args.out,
         variants=variants,
         workers=args.workers,
+        exploration=exploration,
     )
     make_risk = functools.partial(
         load_risk, args.ckpt, threads=1, calibration=args.sqf_calibration, cap=args.sqf_odds_cap

@@ -8,6 +8,7 @@ time, wall time; and every trial), ``DIR/results.md`` (tables like the paper's) 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import multiprocessing
 import time
@@ -182,6 +183,12 @@ def run_benchmark(
             "seed": config.seed,
             "variants": [[st, lay or "default"] for st, lay in config.variants],
             "workers": config.workers,
+            # the exploration settings that differ from ExplorationConfig's defaults (an ablation's)
+            "exploration_overrides": {
+                f.name: getattr(config.exploration, f.name)
+                for f in dataclasses.fields(config.exploration)
+                if getattr(config.exploration, f.name) != getattr(ExplorationConfig(), f.name)
+            },
         },
         "wall_time_s": time.perf_counter() - t0,
         "cells": {t: {m: aggregate(rs) for m, rs in ms.items()} for t, ms in cells.items()},
