@@ -8,7 +8,13 @@ import sys
 import time
 from pathlib import Path
 
-from safemimic.cli.options import METHOD_NAMES, add_safety_arguments, out_dir_error, seed_int
+from safemimic.cli.options import (
+    METHOD_NAMES,
+    add_safety_arguments,
+    dataclass_overrides,
+    out_dir_error,
+    seed_int,
+)
 
 HELP = (
     "Run SafeMimic and the baselines over tasks x methods x trials; write results.json/.md and success.png."
@@ -78,7 +84,6 @@ def run(args: argparse.Namespace) -> int:
             "safemimic benchmark: --tasks and --methods need at least one name each (or all)", file=sys.stderr
         )
         return 2
-    from safemimic.cli.options import dataclass_overrides
     from safemimic.exploration.config import ExplorationConfig
 
     try:

@@ -45,7 +45,8 @@ def dataclass_overrides(cls: type[T], text: str | None, flag: str) -> T:
     tuples); ``cls()`` for no text.
 
     Raises:
-        ValueError: not JSON, not an object, or fields ``cls`` does not have (named, with the known ones).
+        ValueError: not JSON, not an object, fields ``cls`` does not have (named, with the known ones), or
+            a value of another kind than the field's default (a string for a number).
         TypeError: a field value ``cls`` refuses.
     """
     if not text:
@@ -56,16 +57,13 @@ def dataclass_overrides(cls: type[T], text: str | None, flag: str) -> T:
         raise ValueError(f"{flag} is not valid JSON ({exc}); give an object, e.g. '{{\"name\": 1}}'") from exc
     if not isinstance(overrides, dict):
         raise ValueError(f"{flag} must be a JSON object of {cls.__name__} fields")
-    known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    if set(overrides) - known:
-        raise ValueError(f"{flag}: unknown fields {sorted(set(overrides) - known)}; known: {sorted(known)}")
-    defaults = {
-        f.name: f.default
-        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
-        if f.default is not dataclasses.MISSING
-    }
+    known = {f.name: f.default for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    if set(overrides) - set(known):
+        raise ValueError(
+            f"{flag}: unknown fields {sorted(set(overrides) - set(known))}; known: {sorted(known)}"
+        )
     for k, v in overrides.items():
-        bad = _kind_error(defaults.get(k, dataclasses.MISSING), v)
+        bad = _kind_error(known[k], v)
         if bad:
             raise ValueError(f"{flag}: {k} must be {bad}, got {v!r}")
     fields: dict[str, Any] = {k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}

@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.safety.dataset import SafetyDatasetError
     from safemimic.safety.model import SafetyModelConfig
-    from safemimic.safety.train import TrainConfig, train_from_file
+    from safemimic.safety.train import TrainConfig, split_data_spec, train_from_file
 
     try:
         config = TrainConfig(
@@ -132,12 +132,14 @@ def run(args: argparse.Namespace) -> int:
     out: Path = args.out
     if out.is_dir():
         return _fail(f"--out {out} is a directory; give a file name such as {out / 'sqf.pt'}")
-    inputs = tuple(Path(str(d).split("@")[0]) for d in args.data) + ((args.init,) if args.init else ())
-    bad = out_file_error(out, overwrite=getattr(args, "overwrite", False), inputs=inputs)
+    try:
+        inputs = tuple(split_data_spec(d)[0] for d in args.data) + ((args.init,) if args.init else ())
+    except SafetyDatasetError as exc:
+        return _fail(str(exc))
+    bad = out_file_error(out, overwrite=getattr(args, "overwrite", False), inputs=inputs)  # makes its folder
     if bad:
         return _fail(bad)
     try:  # fail now, not after an hour of training
-        out.parent.mkdir(parents=True, exist_ok=True)
         probe = out.with_name(f".{out.name}.probe")
         probe.touch()
         probe.unlink()

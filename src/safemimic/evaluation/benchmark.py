@@ -127,6 +127,12 @@ def _run_job_in_worker(job: _Job, config: BenchmarkConfig) -> tuple[TrialResult,
     return _run_job(job, config, _WORKER_RISK[0])
 
 
+def _overrides(config: Any, default: Any) -> dict[str, Any]:
+    """The fields of the dataclass ``config`` whose values differ from ``default``'s."""
+    ours, theirs = dataclasses.asdict(config), dataclasses.asdict(default)
+    return {k: v for k, v in ours.items() if v != theirs[k]}
+
+
 def run_benchmark(
     config: BenchmarkConfig,
     risk: RiskModel | None,
@@ -184,11 +190,7 @@ def run_benchmark(
             "variants": [[st, lay or "default"] for st, lay in config.variants],
             "workers": config.workers,
             # the exploration settings that differ from ExplorationConfig's defaults (an ablation's)
-            "exploration_overrides": {
-                f.name: getattr(config.exploration, f.name)
-                for f in dataclasses.fields(config.exploration)
-                if getattr(config.exploration, f.name) != getattr(ExplorationConfig(), f.name)
-            },
+            "exploration_overrides": _overrides(config.exploration, ExplorationConfig()),
         },
         "wall_time_s": time.perf_counter() - t0,
         "cells": {t: {m: aggregate(rs) for m, rs in ms.items()} for t, ms in cells.items()},
