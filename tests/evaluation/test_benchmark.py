@@ -102,3 +102,12 @@ def test_the_benchmark_cli_takes_exploration_overrides_and_refuses_bad_ones(tmp_
     assert "unknown fields ['risk_tye']" in capsys.readouterr().err
     assert main([*base, "--exploration", '{"risk_tie": "wide"}']) == 2
     assert "risk_tie must be a number" in capsys.readouterr().err
+    # a good one reaches the config that results.json records (as the overrides, nothing else)
+    from safemimic.cli.options import dataclass_overrides
+    from safemimic.evaluation.benchmark import _overrides
+    from safemimic.exploration.config import ExplorationConfig
+
+    cfg = dataclass_overrides(
+        ExplorationConfig, '{"risk_tie": 0.05, "hand_step_turns": [0.2]}', "--exploration"
+    )
+    assert _overrides(cfg, ExplorationConfig()) == {"risk_tie": 0.05, "hand_step_turns": (0.2,)}
