@@ -46,6 +46,14 @@ def test_a_bad_odds_cap_is_refused_before_anything_runs(capsys) -> None:  # type
         assert "odds cap must be >= 1" in capsys.readouterr().err
 
 
+def test_an_odds_cap_without_the_capped_reading_is_refused(capsys) -> None:  # type: ignore[no-untyped-def]
+    """``raw`` and ``prior`` never read the cap: giving one is a mistake to name, not to ignore."""
+    for verb in (["run", "--task", "boxing"], ["benchmark", "--tasks", "boxing", "--methods", "safemimic"]):
+        for calibration in ([], ["--sqf-calibration", "prior"]):
+            assert main([*verb, *calibration, "--sqf-odds-cap", "3"]) == 2
+            assert "add --sqf-calibration capped" in capsys.readouterr().err
+
+
 def test_load_risk_reads_the_shipped_checkpoint_capped() -> None:
     import numpy as np
 
@@ -56,6 +64,7 @@ def test_load_risk_reads_the_shipped_checkpoint_capped() -> None:
     assert isinstance(risk, PriorCorrected)
     assert np.all(risk.ratio >= 1.0) and risk.ratio.max() > 1.0  # the rare modes are read at the cap
     np.testing.assert_allclose(load_risk(calibration="capped", cap=np.inf).ratio, 1.0)
+    np.testing.assert_allclose(load_risk(calibration="capped").ratio, risk.ratio)  # the default cap is 5
 
 
 def test_benchmark_refuses_zero_workers(capsys) -> None:  # type: ignore[no-untyped-def]

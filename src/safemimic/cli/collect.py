@@ -4,6 +4,7 @@ evaluation transitions in the task scenes)."""
 from __future__ import annotations
 
 import argparse
+import socket
 import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -77,6 +78,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def _fail(msg: str) -> int:
     print(f"safemimic collect: {msg}", file=sys.stderr)
     return 2
+
+
+def ray_address_error(address: str, timeout: float = 5.0) -> str | None:
+    """Why ``--ray-address`` cannot be joined (None: something listens there, or Ray finds it: ``auto``).
+
+    Checked with one TCP connection before Ray starts, because ``ray.init`` retries a dead address for
+    minutes before it fails. Takes ``HOST:PORT`` (the head's GCS port) or ``ray://HOST:PORT`` (Ray Client).
+    """
+    if address in ("auto", "local"):
+        return None
+    host, sep, port = address.split("://", 1)[-1].rpartition(":")
+    if not sep or not host or not port.isdigit():
+        return f"--ray-address {address!r} is not HOST:PORT, ray://HOST:PORT or auto"
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as exc:
+        return (
+            f"--ray-address {address}: nothing answers there ({exc.strerror or exc}); start the cluster "
+            "(`ray start --head` prints the address) or leave --ray-address out to collect locally"
+        )
+    return None
 
 
 def _task_factories() -> dict:
@@ -161,6 +183,12 @@ def run(args: argparse.Namespace) -> int:
         return _fail("--task-source exploration runs its trials one by one: drop --workers/--ray-address")
     if args.task_scenes and args.planner:
         return _fail("--planner has no effect with --task-scenes (no scripted planner runs there); drop it")
+    if args.ray_address is not None and args.task_scenes:
+        return _fail("--ray-address applies to the training scenes' collection, not --task-scenes; drop it")
+    if args.ray_address is not None:
+        bad = ray_address_error(args.ray_address)
+        if bad:
+            return _fail(bad)
     try:
         config = _collect_config(args.planner)
     except (ValueError, TypeError) as exc:  # json.JSONDecodeError is a ValueError

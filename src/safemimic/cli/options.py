@@ -33,10 +33,10 @@ def add_safety_arguments(parser: argparse.ArgumentParser, calibration: str = "ra
     parser.add_argument(
         "--sqf-odds-cap",
         type=float,
-        default=CAPPED_ODDS,
+        default=None,
         metavar="R",
         help=f"the odds ratio (>= 1) --sqf-calibration capped reads every mode at, at most "
-        f"(default {CAPPED_ODDS:g})",
+        f"(default {CAPPED_ODDS:g}; refused with the other calibrations)",
     )
 
 

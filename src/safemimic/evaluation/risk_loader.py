@@ -19,14 +19,18 @@ CAPPED_ODDS = 5.0  # the odds ratio ``capped`` reads every mode at, at most (see
 
 
 def load_risk(
-    path: str | Path | None = None, threads: int = 2, calibration: str = "raw", cap: float = CAPPED_ODDS
+    path: str | Path | None = None,
+    threads: int = 2,
+    calibration: str = "raw",
+    cap: float | None = None,
 ) -> Any:
     """A ``SafetyEnsemble`` (``.risks(obs, actions) -> (m, K)``) from ``path`` or the default checkpoint.
 
     ``calibration``: ``raw`` (the class-weighted network's probabilities: conservative), ``prior``
     (the class weighting's prior shift undone) or ``capped`` (read as if each mode had been trained with
-    its odds ratio capped at ``cap``: the rare modes' extreme weights undone, the others raw); see
-    ``safety/calibration.py``.
+    its odds ratio capped at ``cap``, default ``CAPPED_ODDS``: the rare modes' extreme weights undone, the
+    others raw); see ``safety/calibration.py``. ``cap`` is refused with the other two readings, which
+    would ignore it.
 
     Raises ``CheckpointError`` (from ``safemimic.safety.checkpoint``) with what to do when missing/corrupt.
     """
@@ -43,6 +47,11 @@ def load_risk(
         )
     if calibration not in CALIBRATIONS:
         raise ValueError(f"calibration must be one of {', '.join(CALIBRATIONS)}, got {calibration!r}")
+    if cap is not None and calibration != "capped":
+        raise ValueError(
+            f"an odds cap (--sqf-odds-cap) is read only by calibration 'capped', not {calibration!r}: "
+            "drop the cap or add --sqf-calibration capped"
+        )
     ckpt = load_checkpoint(p)
     if calibration == "raw":
         return ckpt.ensemble
@@ -53,4 +62,5 @@ def load_risk(
         raise CheckpointError(
             f"{p} stores no class weights: it cannot be recalibrated; use calibration='raw'"
         )
-    return PriorCorrected(ckpt.ensemble, weights, cap=1.0 if calibration == "prior" else cap)
+    odds_cap = 1.0 if calibration == "prior" else (CAPPED_ODDS if cap is None else cap)
+    return PriorCorrected(ckpt.ensemble, weights, cap=odds_cap)
