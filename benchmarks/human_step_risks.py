@@ -43,7 +43,12 @@ def main() -> None:
     ap.add_argument("--segments", type=int, default=3, help="planned segments to replay (default 3)")
     ap.add_argument("--ckpt", default=None, help="safety checkpoint (default: the shipped one)")
     ap.add_argument("--sqf-calibration", default="raw", choices=list(CALIBRATIONS))
-    ap.add_argument("--sqf-odds-cap", type=float, default=CAPPED_ODDS)
+    ap.add_argument(
+        "--sqf-odds-cap",
+        type=float,
+        default=None,
+        help=f"with --sqf-calibration capped (default {CAPPED_ODDS:g})",
+    )
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 

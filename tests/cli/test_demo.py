@@ -46,12 +46,18 @@ def test_a_bad_odds_cap_is_refused_before_anything_runs(capsys) -> None:  # type
         assert "odds cap must be >= 1" in capsys.readouterr().err
 
 
-def test_an_odds_cap_without_the_capped_reading_is_refused(capsys) -> None:  # type: ignore[no-untyped-def]
+def test_an_odds_cap_without_the_capped_reading_is_refused(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     """``raw`` and ``prior`` never read the cap: giving one is a mistake to name, not to ignore."""
-    for verb in (["run", "--task", "boxing"], ["benchmark", "--tasks", "boxing", "--methods", "safemimic"]):
+    verbs = (
+        ["run", "--task", "boxing"],
+        ["benchmark", "--tasks", "boxing", "--methods", "safemimic"],
+        ["demo", "--out", str(tmp_path / "demo")],
+    )
+    for verb in verbs:
         for calibration in ([], ["--sqf-calibration", "prior"]):
             assert main([*verb, *calibration, "--sqf-odds-cap", "3"]) == 2
             assert "add --sqf-calibration capped" in capsys.readouterr().err
+    assert not (tmp_path / "demo").exists()  # refused before the demo made anything
 
 
 def test_load_risk_reads_the_shipped_checkpoint_capped() -> None:

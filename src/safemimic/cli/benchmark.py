@@ -11,6 +11,7 @@ from pathlib import Path
 from safemimic.cli.options import (
     METHOD_NAMES,
     add_safety_arguments,
+    calibration_error,
     dataclass_overrides,
     out_dir_error,
     seed_int,
@@ -91,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, TypeError) as exc:
         print(f"safemimic benchmark: {exc}", file=sys.stderr)
         return 2
-    bad_out = out_dir_error(args.out)
+    bad_out = calibration_error(args) or out_dir_error(args.out)
     if bad_out:  # before the trials, not after them
         print(f"safemimic benchmark: {bad_out}", file=sys.stderr)
         return 2

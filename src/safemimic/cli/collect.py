@@ -89,10 +89,15 @@ def ray_address_error(address: str, timeout: float = 5.0) -> str | None:
     if address in ("auto", "local"):
         return None
     host, sep, port = address.split("://", 1)[-1].rpartition(":")
-    if not sep or not host or not port.isdigit():
+    host = host.strip("[]")  # [::1]:6379
+    if not sep or not host or not (port.isascii() and port.isdigit()):
         return f"--ray-address {address!r} is not HOST:PORT, ray://HOST:PORT or auto"
+    if not 0 < int(port) < 65536:
+        return f"--ray-address {address!r}: port {port} is not in 1-65535"
     try:
         socket.create_connection((host, int(port)), timeout=timeout).close()
+    except socket.gaierror as exc:
+        return f"--ray-address {address}: cannot resolve host {host!r} ({exc.strerror or exc}); check it"
     except OSError as exc:
         return (
             f"--ray-address {address}: nothing answers there ({exc.strerror or exc}); start the cluster "
