@@ -11,11 +11,11 @@ from pathlib import Path
 from safemimic.cli.options import (
     METHOD_NAMES,
     add_safety_arguments,
-    calibration_error,
     dataclass_overrides,
     out_dir_error,
     seed_int,
 )
+from safemimic.evaluation.risk_loader import calibration_error
 
 HELP = (
     "Run SafeMimic and the baselines over tasks x methods x trials; write results.json/.md and success.png."
@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, TypeError) as exc:
         print(f"safemimic benchmark: {exc}", file=sys.stderr)
         return 2
-    bad_out = calibration_error(args) or out_dir_error(args.out)
+    bad_out = calibration_error(args.sqf_calibration, args.sqf_odds_cap) or out_dir_error(args.out)
     if bad_out:  # before the trials, not after them
         print(f"safemimic benchmark: {bad_out}", file=sys.stderr)
         return 2

@@ -12,7 +12,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from safemimic.cli.options import add_safety_arguments, calibration_error, out_dir_error, seed_int
+from safemimic.cli.options import add_safety_arguments, out_dir_error, seed_int
+from safemimic.evaluation.risk_loader import calibration_error
 
 HELP = "SafeMimic end to end on the default task (parse the demo, adapt safely, report, write a Rerun file)."
 DEFAULT_TASK = "boxing"
@@ -57,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
     if args.task not in TASKS:
         print(f"safemimic demo: unknown task {args.task!r}; choose from {', '.join(TASKS)}", file=sys.stderr)
         return 2
-    bad = calibration_error(args) or out_dir_error(args.out)  # before a checkpoint is made, if none ships
+    # before a checkpoint is made, where none ships
+    bad = calibration_error(args.sqf_calibration, args.sqf_odds_cap) or out_dir_error(args.out)
     if bad:
         print(f"safemimic demo: {bad}", file=sys.stderr)
         return 2

@@ -40,22 +40,6 @@ def add_safety_arguments(parser: argparse.ArgumentParser, calibration: str = "ra
     )
 
 
-def calibration_error(args: argparse.Namespace) -> str | None:
-    """Why ``--sqf-calibration`` and ``--sqf-odds-cap`` do not go together (None: they do), checked
-    before any work (``load_risk`` checks the same, later)."""
-    cap = getattr(args, "sqf_odds_cap", None)
-    if cap is None:
-        return None
-    if args.sqf_calibration != "capped":
-        return (
-            f"--sqf-odds-cap is read only by --sqf-calibration capped, not {args.sqf_calibration}: "
-            "drop the cap or add --sqf-calibration capped"
-        )
-    if not cap >= 1.0:
-        return f"the odds cap must be >= 1 (an odds ratio; --sqf-odds-cap), got {cap:g}"
-    return None
-
-
 def dataclass_overrides(cls: type[T], text: str | None, flag: str) -> T:
     """``cls`` (a dataclass) with the fields of the JSON object ``text`` given to ``flag`` (JSON lists become
     tuples); ``cls()`` for no text.

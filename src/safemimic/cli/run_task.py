@@ -7,13 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from safemimic.cli.options import (
-    METHOD_NAMES,
-    add_safety_arguments,
-    calibration_error,
-    out_file_error,
-    seed_int,
-)
+from safemimic.cli.options import METHOD_NAMES, add_safety_arguments, out_file_error, seed_int
+from safemimic.evaluation.risk_loader import calibration_error
 
 HELP = "Run SafeMimic (or a baseline) on one task: parse its demonstration, adapt, report."
 
@@ -50,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.tasks.registry import variant_error
 
-    err = variant_error(args.task, args.style, args.layout) or calibration_error(args)
+    err: str | None = variant_error(args.task, args.style, args.layout)
+    err = err or calibration_error(args.sqf_calibration, args.sqf_odds_cap)
     if err:
         print(f"safemimic run: {err}", file=sys.stderr)
         return 2

@@ -18,6 +18,23 @@ CALIBRATIONS = ("raw", "prior", "capped")  # how the SQF's outputs are read (see
 CAPPED_ODDS = 5.0  # the odds ratio ``capped`` reads every mode at, at most (see safety/calibration.py)
 
 
+def calibration_error(calibration: str, cap: float | None) -> str | None:
+    """Why ``calibration`` and ``cap`` cannot be read (None: they can); ``load_risk`` raises it, the CLI
+    checks it before any work."""
+    from safemimic.safety.calibration import odds_cap_error  # noqa: PLC0415
+
+    if calibration not in CALIBRATIONS:
+        return f"calibration must be one of {', '.join(CALIBRATIONS)}, got {calibration!r}"
+    if cap is None:
+        return None
+    if calibration != "capped":
+        return (
+            f"an odds cap (--sqf-odds-cap) is read only by calibration 'capped', not {calibration!r}: "
+            "drop the cap or add --sqf-calibration capped"
+        )
+    return odds_cap_error(cap)
+
+
 def load_risk(
     path: str | Path | None = None,
     threads: int = 2,
@@ -45,13 +62,9 @@ def load_risk(
             f"no safety checkpoint at {p}: train one with `safemimic collect --out data.h5` then "
             "`safemimic train-sqf --data data.h5 --out sqf.pt`, and pass --ckpt sqf.pt"
         )
-    if calibration not in CALIBRATIONS:
-        raise ValueError(f"calibration must be one of {', '.join(CALIBRATIONS)}, got {calibration!r}")
-    if cap is not None and calibration != "capped":
-        raise ValueError(
-            f"an odds cap (--sqf-odds-cap) is read only by calibration 'capped', not {calibration!r}: "
-            "drop the cap or add --sqf-calibration capped"
-        )
+    bad = calibration_error(calibration, cap)
+    if bad:
+        raise ValueError(bad)
     ckpt = load_checkpoint(p)
     if calibration == "raw":
         return ckpt.ensemble

@@ -28,6 +28,16 @@ def correct(p: np.ndarray, ratio: np.ndarray) -> np.ndarray:
     return p / (p + np.asarray(ratio, dtype=np.float64) * (1.0 - p))
 
 
+def odds_cap_error(cap: float) -> str | None:
+    """Why ``cap`` is no odds cap (None: it is one, >= 1; NaN is not)."""
+    if cap >= 1.0:
+        return None
+    return (
+        f"the odds cap must be >= 1 (1: full prior correction, inf: raw; --sqf-odds-cap on the "
+        f"command line), got {cap!r}"
+    )
+
+
 class PriorCorrected:
     """Wraps a ``SafetyEnsemble``: ``risks(obs, actions) -> (m, K)`` with the class-weight shift undone."""
 
@@ -35,11 +45,9 @@ class PriorCorrected:
         w = np.asarray(class_weights, dtype=np.float64)  # (K, 2): weight of the safe, unsafe class
         if w.ndim != 2 or w.shape[1] != 2 or np.any(w <= 0):
             raise ValueError(f"class_weights must be (K, 2) positive weights, got {w!r}")
-        if not cap >= 1.0:
-            raise ValueError(
-                f"the odds cap must be >= 1 (1: full prior correction, inf: raw; --sqf-odds-cap on the "
-                f"command line), got {cap!r}"
-            )
+        bad = odds_cap_error(cap)
+        if bad:
+            raise ValueError(bad)
         self.ensemble = ensemble
         trained = w[:, 1] / w[:, 0]  # (K,) the odds ratio each mode was trained with
         # (K,) what is divided out: all of it beyond [1/cap, cap] (a mode whose positives were the
