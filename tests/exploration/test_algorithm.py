@@ -381,16 +381,6 @@ def test_a_segment_whose_goal_holds_early_still_lets_go() -> None:
     from safemimic.memory.experiment import exploration_by_segment
 
     assert sum(exploration_by_segment(trace).values()) == res.explored_actions
-    # A plan whose hand moves on after letting go (load_oven's back-out) lets go the same way.
-    robot4 = ToyRobot(gripper_closed=True, held_mode=0)
-    robot4.walls.append((np.array([-1.0, 0.07, -1.0]), np.array([1.0, 2.0, 1.0])))
-    t4 = Trace()
-    pulled4 = PredicateSuccess({"open": lambda: robot4.pos[1] > 0.04})
-    back = SegmentGoal(
-        "open", "manipulation", actions=(pull, pull, Action.open_gripper(), Action.ee([0, 0, 0.05]))
-    )
-    assert Explorer(robot4, ToyRisk(robot4), pulled4, cfg, trace=t4).run([back]).success
-    assert not robot4.gripper_closed and [e["executed"] for e in t4.of_type("release")] == [True]
 
 
 class _NoLettingGo(ToyRisk):
@@ -1535,67 +1525,3 @@ def test_regrasp_follow_settings_are_checked() -> None:
     ):
         with pytest.raises(ValueError, match="regrasp_follow"):
             ExplorationConfig(**bad)  # type: ignore[arg-type]
-
-
-class _ReachingRobot(ToyRobot):
-    """The toy, whose hand motions also swing an arm joint out (joint 1 += 0.3 per motion)."""
-
-    def act(self, action: Action) -> ActionOutcome:
-        if not action.is_gripper and np.any(action.ee_translation != 0.0):
-            self.joints = self.joints.copy()
-            self.joints[1] += 0.3 * float(np.sign(np.sum(action.ee_translation)))
-        return super().act(action)
-
-
-class _ArmOutRisk(ToyRisk):
-    """The toy's risk, plus: every base motion is predicted unsafe while arm joint 1 is swung out."""
-
-    def risks(self, obs, actions):  # type: ignore[no-untyped-def]
-        out = super().risks(obs, actions)
-        if abs(float(self.robot.joints[1])) > 1e-9:
-            out[np.any(np.asarray(actions)[:, 6:9] != 0.0, axis=1), 1] = 0.9
-        return out
-
-
-def test_a_failed_drive_after_arm_work_is_retried_with_the_arm_tucked() -> None:
-    work = SegmentGoal("work", "manipulation", actions=(Action.ee([0.0, 0.05, 0.0]),))
-    drive_seq = np.zeros((1, 1, 10))
-    drive_seq[0, 0, 6] = 0.2
-    drive = SegmentGoal("drive", "navigation", sampler=lambda rng, m: drive_seq)
-    base = ExplorationConfig(
-        drive_hand_lift=0.0, drive_back_off=0.0, transit_check=False, max_segment_attempts=1
-    )
-    # The arm swung out by the work blocks every drive; tucked (the posture the run began in) it drives.
-    robot = _ReachingRobot()
-    goal = PredicateSuccess({"work": lambda: True, "drive": lambda: True})
-    trace = Trace()
-    res = Explorer(robot, _ArmOutRisk(robot), goal, base, trace=trace).run([work, drive])
-    assert res.success
-    (tuck,) = trace.of_type("drive_tuck")
-    assert tuck["executed"] and tuck["result"] == "drive achieved"
-    np.testing.assert_allclose(robot.joints, np.zeros(8))
-    # Still no safe drive when tucked: the tuck is undone with the drive, the arm where the work left it.
-    robot = _ReachingRobot()
-    goal = PredicateSuccess({"work": lambda: True, "drive": lambda: False})
-    trace = Trace()
-    res = Explorer(robot, _ArmOutRisk(robot), goal, base, trace=trace).run([work, drive])
-    assert not res.success
-    assert [e["result"] for e in trace.of_type("drive_tuck")] == ["no safe way"]
-    assert robot.joints[1] == pytest.approx(0.3)
-    # Turned off, with a closed hand (carrying or on a handle), or a sweep that meets the cloud: no tuck.
-    for cfg, closed, blocked_sweep in (
-        (dataclasses.replace(base, drive_tuck=False), False, False),
-        (base, True, False),
-        (base, False, True),
-    ):
-        robot = _ReachingRobot(gripper_closed=closed)
-        goal = PredicateSuccess({"work": lambda: True, "drive": lambda: True})
-        trace = Trace()
-        ex = Explorer(robot, _ArmOutRisk(robot), goal, cfg, trace=trace)
-        if blocked_sweep:
-            ex._transit_blocked = lambda q: True  # type: ignore[method-assign]
-        res = ex.run([work, drive])
-        assert not res.success
-        tucks = trace.of_type("drive_tuck")
-        assert [t["executed"] for t in tucks] == ([False] if blocked_sweep else [])
-        assert robot.joints[1] == pytest.approx(0.3)

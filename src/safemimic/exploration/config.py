@@ -121,13 +121,6 @@ class ExplorationConfig:
     drive_back_off: float = 0.1  # m; not in the paper: a failed drive is tried once more after the base
     # steps back this far (SQF-checked, trace event drive_base; forward again after a success, undone
     # with the drive if the retry fails too); 0 turns it off
-    # Not in the paper: a drive after arm work with no object in the hand that finds no safe way (even
-    # from the step back) is tried once more with the arm tucked: a joint move to the posture the robot
-    # started the run in (its sweep checked against the cloud like a grasp's transit, traced as
-    # drive_tuck, undone with the drive if the retry fails too). A person lowers the arm before walking
-    # off; an arm left at its joint limits inside an opened oven made every drive and every hand step
-    # predicted unsafe (load_oven, 5 of 10 development trials ended there). False turns it off.
-    drive_tuck: bool = True
     drive_back_off_max_ft_bin: int = 1  # only while the wrist's F/T bin is at most this (of 0-5: under a
     # quarter of the limit, a carried object's weight): a hand touching furniture is not dragged along
     handle_back_out: float = 0.12  # m

@@ -304,8 +304,6 @@ class Explorer:
         # what ends a drive's search instead of its goal check (``_backed_off_retry``: the step forward)
         self._drive_end: Callable[[SegmentGoal], bool] | None = None
         self._kinematic = KinematicCheck(robot)
-        # (8,) the torso + arm command when ``run`` began: the posture a drive tucks the arm into
-        self._home: np.ndarray | None = None
         # the base sweep and its map of the run's views, built only with ``base_sweep``
         self._sweep: tuple[BaseSweepCheck, SeenMap] | None = None
         if self.config.base_sweep:
@@ -662,9 +660,6 @@ class Explorer:
                 # No safe way along the drive (the base's footprint is wider than the human's: it
                 # stands where the human did, next to the table): step back from what is ahead, retry.
                 stepped, ok = self._backed_off_retry(samples, seg, self._base_yaw(obs))
-        if not ok and seg.kind == NAVIGATION and after_arm and self.config.drive_tuck:
-            ok = self._tucked_retry(samples, seg, mark)
-            lifted = backed = False  # the retry undid them (on success too: the tuck replaces them)
         if ok and seg.kind == MANIPULATION:
             self._release_if_planned(seg)
         if ok and lifted:
@@ -675,33 +670,6 @@ class Explorer:
         # (a successful drive keeps its back-out; until 2026-12-13 this branch also ran after a
         # successful drive with a back-out and undid the drive itself, so store_in_drawer and load_oven
         # drove back to the opened door and found no item to grasp)
-        return ok
-
-    def _tucked_retry(self, samples: np.ndarray, seg: SegmentGoal, mark: int) -> bool:
-        """A failed drive's last try (``ExplorationConfig.drive_tuck``): undo what it did since ``mark``
-        (the hand lift or back-out, the step back), move the arm to the posture the run began in (a joint
-        move whose sweep is checked against the cloud) and search the drive's (m, T, 10) ``samples`` once
-        more. Only with the gripper open (not carrying, not on a handle), and not where the arm is there
-        already or the sweep meets the cloud. On failure everything since ``mark`` is undone again.
-        Returns the drive's success."""
-        self._unwind(mark)
-        home = self._home
-        if home is None or self._gripper_closed():  # (a closed hand holds something, or pushes)
-            return False
-        q = np.asarray(self.robot.joint_command, dtype=np.float64)
-        if float(np.max(np.abs(q - home))) < 0.05:  # rad (m for the torso): tucked already
-            return False
-        ev = self.trace.add("drive_tuck", segment=self._segment, q=home.tolist(), executed=False)
-        if self._transit_blocked(home):
-            ev["result"] = "sweep meets the point cloud"
-            return False
-        self._do_joints(home)
-        ev["executed"] = True
-        self._dead = []
-        ok = self._safe_explore(samples, 0, seg)
-        ev["result"] = "drive achieved" if ok else "no safe way"
-        if not ok:
-            self._unwind(mark)
         return ok
 
     def _may_back_off(self, obs: Any) -> bool:
@@ -978,19 +946,18 @@ class Explorer:
         return cands, risks, vetoes, replaced
 
     def _release_if_planned(self, seg: SegmentGoal) -> None:
-        """A manipulation segment whose plan's last gripper command is the human letting go (open,
-        close, place; hand motions may follow it, as load_oven's back-out and rise) but whose goal held
-        before that step (a pull blocked where the drawer is open, a retreat filtered after the goal
-        held, an oven door that fell open past its detent) still lets go: otherwise the next drive pulls
-        the handle along (store_in_drawer, seed 100: 2.5x the F/T limit and the grip torn off; until
-        2026-12-22 only a plan that ended with the release did, and load_oven's drives set off holding
-        the bar in 3 of 10 development trials). SQF-checked and traced (``release``); one predicted
-        unsafe is not executed (the segment still counts as achieved, and the next segment's candidates
-        are scored with the hand still closed)."""
-        grips = [a for a in seg.actions if a.is_gripper]
-        if not grips or grips[-1].gripper_command <= 0 or not self._gripper_closed():
+        """A manipulation segment whose plan ends with the human letting go (open, close, place) but
+        whose goal held before that step (a pull blocked where the drawer is open, a retreat filtered
+        after the goal held) still lets go: otherwise the next drive pulls the handle along (store_in_drawer,
+        seed 100: 2.5x the F/T limit and the grip torn off). SQF-checked and traced (``release``); one
+        predicted unsafe is not executed (the segment still counts as achieved, and the next segment's
+        candidates are scored with the hand still closed)."""
+        if not seg.actions:
             return
-        self._traced_step(grips[-1], "release")
+        last = seg.actions[-1]
+        if not (last.is_gripper and last.gripper_command > 0) or not self._gripper_closed():
+            return
+        self._traced_step(last, "release")
 
     def _holding_free_object(self) -> bool:
         """Whether the hand is closed on a free object (the last grasp took no handle)."""
@@ -1684,7 +1651,6 @@ class Explorer:
         attempts = [0] * n
         i = 0
         stopped = ""
-        self._home = np.asarray(self.robot.joint_command, dtype=np.float64).copy()
         try:
             while i < n:
                 seg = segments[i]

@@ -38,10 +38,7 @@ Schema (``TRACE_VERSION``): a JSON object ``{"version", "meta", "events": [...]}
   ``executed`` and optionally ``sensed`` / ``kinematic`` (as ``drive_hand``), ``undone`` (the drive's
   goal did not hold after the return, so it was taken back): the base's step back before retrying a
   failed drive and its step forward at the end of each of the retry's sequences (``drive_back_off``;
-  several per retry);
-* ``drive_tuck``: ``segment``, ``q`` (8, the torso + arm posture the run began in), ``executed``,
-  ``result`` ("sweep meets the point cloud" | "drive achieved" | "no safe way"): a failed drive's
-  retry with the arm tucked (``drive_tuck``).
+  several per retry).
 """
 
 from __future__ import annotations
@@ -64,7 +61,6 @@ EVENT_TYPES = (
     "carry_height",
     "place_align",
     "drive_base",
-    "drive_tuck",
 )
 
 
