@@ -67,3 +67,11 @@ def test_human_monitor_counts_failures_begun_apart_from_those_going_on() -> None
     robot.last_safety = seq[0]
     mon.check_last()
     assert (mon.unsafe, mon.caused) == (3, 2)
+
+
+def test_the_oracle_is_a_diagnostic_outside_the_paper_grid() -> None:
+    """``--methods all`` runs the paper's six; the oracle runs only when named, with its own label."""
+    from safemimic.evaluation.methods import DIAGNOSTIC_METHODS, LABELS, METHODS
+
+    assert "safemimic_oracle" in DIAGNOSTIC_METHODS and "safemimic_oracle" not in METHODS
+    assert set(METHODS + DIAGNOSTIC_METHODS) == set(LABELS)

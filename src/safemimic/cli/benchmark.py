@@ -32,7 +32,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--methods",
         default="all",
         help=f"comma-separated methods or 'all' ({', '.join(METHOD_NAMES)}; the IL two need policies in "
-        "runs/il: README, IL baselines)",
+        "runs/il: README, IL baselines); also, by name only, the diagnostic safemimic_oracle (Algorithm 1 "
+        "with the simulator's own outcomes as risks: an upper bound, not a method)",
     )
     parser.add_argument("--trials", type=int, default=5, help="trials per task and method (paper: 5)")
     parser.add_argument("--seed", type=seed_int, default=0, help="first seed; trial k uses seed + k")
@@ -63,17 +64,18 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from safemimic.evaluation.benchmark import BenchmarkConfig, run_benchmark, write_outputs
-    from safemimic.evaluation.methods import METHODS
+    from safemimic.evaluation.methods import DIAGNOSTIC_METHODS, METHODS
     from safemimic.evaluation.risk_loader import load_risk
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.tasks.registry import TASKS
 
     tasks = list(TASKS) if args.tasks == "all" else _csv(args.tasks)
     methods = list(METHODS) if args.methods == "all" else _csv(args.methods)
-    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in METHODS]
+    known = METHODS + DIAGNOSTIC_METHODS
+    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in known]
     if bad:
         print(
-            f"safemimic benchmark: unknown task/method {bad}; tasks: {list(TASKS)}, methods: {list(METHODS)}",
+            f"safemimic benchmark: unknown task/method {bad}; tasks: {list(TASKS)}, methods: {list(known)}",
             file=sys.stderr,
         )
         return 2

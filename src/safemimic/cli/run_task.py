@@ -18,7 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--method",
         default="safemimic",
-        help=f"{' | '.join(METHOD_NAMES)} (the IL two need policies in runs/il: README, IL baselines)",
+        help=f"{' | '.join(METHOD_NAMES)} (the IL two need policies in runs/il: README, IL baselines); "
+        "or the diagnostic safemimic_oracle (the simulator's own outcomes as risks: an upper bound)",
     )
     parser.add_argument("--seed", type=seed_int, default=0)
     parser.add_argument("--style", default="default", help="demonstrator style")
@@ -39,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from safemimic.evaluation.binding import prepare_trial
     from safemimic.evaluation.il import ILCheckpointError
-    from safemimic.evaluation.methods import METHODS, run_method
+    from safemimic.evaluation.methods import DIAGNOSTIC_METHODS, METHODS, run_method
     from safemimic.evaluation.risk_loader import load_risk
     from safemimic.exploration.trace import Trace
     from safemimic.safety.checkpoint import CheckpointError
@@ -50,9 +51,10 @@ def run(args: argparse.Namespace) -> int:
     if err:
         print(f"safemimic run: {err}", file=sys.stderr)
         return 2
-    if args.method not in METHODS:
+    if args.method not in METHODS + DIAGNOSTIC_METHODS:
         print(
-            f"safemimic run: unknown method {args.method!r}; choose from {', '.join(METHODS)}",
+            f"safemimic run: unknown method {args.method!r}; choose from "
+            f"{', '.join(METHODS + DIAGNOSTIC_METHODS)}",
             file=sys.stderr,
         )
         return 2

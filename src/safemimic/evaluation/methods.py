@@ -8,6 +8,13 @@
 * ``explore_no_sqf``: Algorithm 1 with a risk model that sees no risk (every real unsafe action is an
   intervention).
 * ``il_all_safe`` / ``il_successful``: BC-RNN policies trained on the safety dataset, see ``il.py``.
+
+A diagnostic, not one of the paper's methods and not in ``METHODS`` (``--methods all`` leaves it out):
+
+* ``safemimic_oracle``: Algorithm 1 with the simulator's own outcome of each candidate as its risk
+  (``oracle.py``: a perfect safety model, which no real robot has), and without the kinematic check that
+  stands in for the joint-limit head. Its gap to ``safemimic`` is what the safety Q-functions cost; its
+  gap to full success is what the explorer and its action space cost.
 """
 
 from __future__ import annotations
@@ -31,7 +38,9 @@ LABELS = {
     "explore_no_sqf": "Exploration (w/o SQF)",
     "il_all_safe": "IL (all safe actions)",
     "il_successful": "IL (successful episodes)",
+    "safemimic_oracle": "SafeMimic (oracle risk)",
 }
+DIAGNOSTIC_METHODS = ("safemimic_oracle",)
 
 
 @dataclass
@@ -163,21 +172,26 @@ def run_method(
     recorder: Any = None,
 ) -> tuple[TrialResult, Trace]:
     """Run ``method`` on a prepared ``trial`` (fresh robot) and score it with the human monitor."""
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS)}")
+    if method not in METHODS + DIAGNOSTIC_METHODS:
+        raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS + DIAGNOSTIC_METHODS)}")
     trace = trace if trace is not None else Trace()
     trace.meta.update({"task": trial.task.name, "method": method, "seed": seed})
     monitor = HumanMonitor(trial.robot)
     t0 = time.perf_counter()
     sim0 = trial.robot.time_in_actions
     interventions: int
-    if method in ("safemimic", "explore_no_sqf"):
-        model = risk if method == "safemimic" else ZeroRisk()
+    if method in ("safemimic", "explore_no_sqf", "safemimic_oracle"):
+        model: RiskModel | None = risk if method == "safemimic" else ZeroRisk()
         if method == "safemimic" and risk is None:
             raise ValueError("safemimic needs a safety model: train one with `safemimic train-sqf`")
         cfg = config or ExplorationConfig()
         if method == "explore_no_sqf":  # no safety layer at all: neither the SQF nor the kinematic check
             cfg = replace(cfg, kinematic_check=False)
+        if method == "safemimic_oracle":  # the truth for every mode, joint limits included
+            from safemimic.evaluation.oracle import OracleRisk  # noqa: PLC0415
+
+            model = OracleRisk.for_task(trial.task, trial.robot)
+            cfg = replace(cfg, kinematic_check=False, base_sweep=False)
         ex = Explorer(
             trial.robot,
             model,

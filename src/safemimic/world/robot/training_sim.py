@@ -44,27 +44,33 @@ class SimSnapshot:
     active_failures: frozenset[FailureMode] = frozenset()
 
 
+def snapshot_of(robot: MujocoRobot) -> SimSnapshot:
+    """The whole simulator state of ``robot`` (read only: nothing moves or changes). A deployment robot
+    can be read this way but never restored; only a :class:`TrainingSim` restores a snapshot."""
+    d = robot.data
+    return SimSnapshot(
+        qpos=d.qpos.copy(),
+        qvel=d.qvel.copy(),
+        act=d.act.copy(),
+        ctrl=d.ctrl.copy(),
+        time=float(d.time),
+        q_cmd=robot._q_cmd.copy(),
+        base_cmd=robot._base_cmd.copy(),
+        ee_cmd=robot._ee_cmd.wxyz_xyz.copy(),
+        grasp_body=robot.monitor.grasp.body,
+        grasp_articulated=robot.monitor.grasp.articulated,
+        wrench=robot.monitor.wrench.copy(),
+        ft_filter=robot.monitor.ft.filter_state(),
+        qacc_warmstart=d.qacc_warmstart.copy(),
+        gripper_open=robot._gripper_open,
+        compliant=robot._compliant,
+        active_failures=robot.monitor.active_failures,
+    )
+
+
 class TrainingSim(MujocoRobot):
     def snapshot(self) -> SimSnapshot:
-        d = self.data
-        return SimSnapshot(
-            qpos=d.qpos.copy(),
-            qvel=d.qvel.copy(),
-            act=d.act.copy(),
-            ctrl=d.ctrl.copy(),
-            time=float(d.time),
-            q_cmd=self._q_cmd.copy(),
-            base_cmd=self._base_cmd.copy(),
-            ee_cmd=self._ee_cmd.wxyz_xyz.copy(),
-            grasp_body=self.monitor.grasp.body,
-            grasp_articulated=self.monitor.grasp.articulated,
-            wrench=self.monitor.wrench.copy(),
-            ft_filter=self.monitor.ft.filter_state(),
-            qacc_warmstart=d.qacc_warmstart.copy(),
-            gripper_open=self._gripper_open,
-            compliant=self._compliant,
-            active_failures=self.monitor.active_failures,
-        )
+        return snapshot_of(self)
 
     def restore(self, snap: SimSnapshot) -> None:
         import mujoco

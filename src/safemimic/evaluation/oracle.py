@@ -1,0 +1,97 @@
+"""A privileged risk model for diagnosis: the simulator's own answer to "would this action fail?".
+
+``OracleRisk`` scores each candidate by executing it in a shadow copy of the deployment world
+(:class:`~safemimic.world.robot.training_sim.TrainingSim` on the same scene, physics and seed), started
+from the deployment robot's present state, and reading the failure detectors: risk 1 for every mode
+that fired during the action, 0 otherwise. The deployment robot is only read, never restored or moved;
+the explorer still backtracks on it by executing inverse actions.
+
+This is an upper bound, not a method: no real robot has it. The benchmark's ``safemimic_oracle``
+runs Algorithm 1 with it, so that a run tells how much of SafeMimic's shortfall the safety
+Q-functions cause (a perfect SQF) and how much the explorer and its action space cause (what even a
+perfect SQF cannot get past).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from safemimic.world.action import Action
+from safemimic.world.failure_mode import NUM_FAILURE_MODES
+from safemimic.world.observation import Observation
+from safemimic.world.robot.mujoco_robot import MujocoRobot
+from safemimic.world.robot.training_sim import TrainingSim, snapshot_of
+
+# Model arrays that must agree between the deployment world and its shadow (the scene's randomized
+# physics and layout): a shadow built from another seed or scene would answer for another world.
+_CHECKED = ("body_mass", "body_pos", "geom_size", "geom_pos", "geom_friction", "dof_damping", "jnt_range")
+
+
+class ShadowMismatchError(ValueError):
+    """The shadow simulator's model differs from the deployment robot's."""
+
+
+def check_same_world(a: Any, b: Any) -> None:
+    """Raise :class:`ShadowMismatchError` unless the MjModels ``a`` and ``b`` have the same sizes and
+    the same values in ``_CHECKED``."""
+    for size in ("nq", "nv", "nbody", "ngeom", "njnt", "nu"):
+        if getattr(a, size) != getattr(b, size):
+            raise ShadowMismatchError(
+                f"shadow world differs from the deployment world in {size} ({getattr(b, size)} vs "
+                f"{getattr(a, size)}): build it from the same scene, robot config and seed"
+            )
+    for name in _CHECKED:
+        if not np.array_equal(getattr(a, name), getattr(b, name)):
+            raise ShadowMismatchError(
+                f"shadow world differs from the deployment world in {name}: build it from the same "
+                "scene, robot config and seed"
+            )
+
+
+class OracleRisk:
+    """(m, K) 0/1 risks of candidate actions from the deployment robot's present state (ground truth).
+
+    ``robot`` is the deployment robot the explorer drives; ``shadow`` a :class:`TrainingSim` of the same
+    world (:meth:`for_task` builds one). Each call executes every candidate once in the shadow
+    (``m`` actions of simulated time), so it is slower than the SQF by the physics' cost.
+    """
+
+    def __init__(self, robot: MujocoRobot, shadow: TrainingSim) -> None:
+        check_same_world(robot.model, shadow.model)
+        self.robot = robot
+        self.shadow = shadow
+        self.calls = 0
+        self.simulated = 0  # candidate actions executed in the shadow
+
+    @classmethod
+    def for_task(cls, task: Any, robot: MujocoRobot) -> OracleRisk:
+        """The oracle of ``robot``, a deployment robot made by ``task.make_robot`` (same scene build,
+        robot config and seed)."""
+        shadow = TrainingSim(task.build_scene(), config=robot.config, seed=int(robot.world.seed))
+        shadow.reset()
+        return cls(robot, shadow)
+
+    def risks(self, obs: Observation, actions: np.ndarray) -> np.ndarray:
+        """(m, K) risks of the (m, 10) ``actions`` from the robot's present state; ``obs`` must be an
+        observation of that state (its time), since only the present can be simulated."""
+        acts = np.atleast_2d(np.asarray(actions, dtype=np.float64))
+        robot = self.robot
+        if abs(float(obs.time) - float(robot.data.time)) > 1e-9:
+            raise ValueError(
+                f"OracleRisk scores actions from the robot's present state only; the observation is from "
+                f"t = {obs.time:.3f} s and the robot is at t = {robot.data.time:.3f} s: observe again"
+            )
+        snap = snapshot_of(robot)
+        out = np.zeros((len(acts), NUM_FAILURE_MODES))
+        sim = self.shadow
+        for i, a in enumerate(acts):
+            sim.restore(snap)
+            sim.set_compliance(snap.compliant)  # the admittance's joint margins, as the robot has them
+            sim.monitor.history.clear()  # the shadow keeps no record across calls
+            sim.act(Action(a))
+            out[i] = sim.last_safety.labels()
+        self.calls += 1
+        self.simulated += len(acts)
+        return out

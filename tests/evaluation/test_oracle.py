@@ -1,0 +1,59 @@
+"""The oracle risk: the simulator's own outcome of each candidate, read without moving the robot."""
+
+import numpy as np
+import pytest
+
+from safemimic.evaluation.oracle import OracleRisk, ShadowMismatchError
+from safemimic.world.action import Action
+from safemimic.world.failure_mode import NUM_FAILURE_MODES, FailureMode
+from safemimic.world.robot.mujoco_robot import MujocoRobot
+from safemimic.world.robot.training_sim import TrainingSim, snapshot_of
+from safemimic.world.scenes import TabletopScene
+from safemimic.world.scenes.tabletop import TabletopConfig
+
+
+def _robot_over_table() -> MujocoRobot:
+    robot = MujocoRobot(TabletopScene(), seed=0)
+    robot.reset(seed=0)
+    robot.act(Action.ee([0.1, 0.1, 0.0]))  # over the table, clear of it
+    return robot
+
+
+def test_oracle_labels_the_table_hit_and_not_the_free_motion() -> None:
+    robot = _robot_over_table()
+    oracle = OracleRisk(robot, TrainingSim(TabletopScene(), seed=0))
+    cands = np.stack([Action.ee([0.0, 0.0, -0.1]).vector, Action.ee([0.0, 0.0, 0.05]).vector])  # (2, 10)
+    r = oracle.risks(robot.observe(), cands)  # (2, K)
+    assert r.shape == (2, NUM_FAILURE_MODES)
+    assert r[0, int(FailureMode.ARM_COLLISION)] == 1.0
+    assert not r[1].any()
+    # what the oracle says is what the robot then meets
+    robot.act(Action(cands[0]))
+    assert FailureMode.ARM_COLLISION in robot.last_safety.events
+
+
+def test_oracle_leaves_the_deployment_robot_as_it_was() -> None:
+    """Scoring simulates in the shadow only: the robot's state, clock and records are untouched."""
+    robot = _robot_over_table()
+    oracle = OracleRisk(robot, TrainingSim(TabletopScene(), seed=0))
+    before = snapshot_of(robot)
+    history = len(robot.monitor.history)
+    oracle.risks(robot.observe(), np.stack([Action.ee([0.0, 0.0, -0.1]).vector] * 3))
+    after = snapshot_of(robot)
+    np.testing.assert_array_equal(after.qpos, before.qpos)
+    np.testing.assert_array_equal(after.qvel, before.qvel)
+    assert after.time == before.time
+    assert len(robot.monitor.history) == history
+    assert oracle.simulated == 3
+
+
+def test_oracle_refuses_a_stale_observation_and_another_world() -> None:
+    robot = _robot_over_table()
+    oracle = OracleRisk(robot, TrainingSim(TabletopScene(), seed=0))
+    obs = robot.observe()
+    robot.act(Action.ee([0.0, 0.0, 0.02]))
+    with pytest.raises(ValueError, match="present state"):
+        oracle.risks(obs, Action.ee([0.0, 0.0, 0.01]).vector[None])
+    other = TrainingSim(TabletopScene(TabletopConfig(table_height=0.6)), seed=0)
+    with pytest.raises(ShadowMismatchError, match="same scene"):
+        OracleRisk(robot, other)
