@@ -57,3 +57,42 @@ def test_oracle_refuses_a_stale_observation_and_another_world() -> None:
     other = TrainingSim(TabletopScene(TabletopConfig(table_height=0.6)), seed=0)
     with pytest.raises(ShadowMismatchError, match="same scene"):
         OracleRisk(robot, other)
+
+
+def test_decision_audit_counts_the_decisions_the_filter_got_wrong() -> None:
+    """Call 1: the only safe candidate is filtered (a false dead end). Call 2: the lowest-risk kept
+    candidate fails (a passed failure). Call 3: right on both counts."""
+    from safemimic.evaluation.oracle import decision_audit
+
+    k = NUM_FAILURE_MODES
+
+    def rows(*qs: float) -> np.ndarray:
+        r = np.zeros((len(qs), k))
+        r[:, 0] = qs
+        return r
+
+    calls = [
+        (rows(0.9, 0.8), rows(0.0, 1.0), "a"),
+        (rows(0.1, 0.5), rows(1.0, 0.0), "a"),
+        (rows(0.1, 0.9), rows(0.0, 1.0), "b"),
+    ]
+    out = decision_audit(calls, epsilon=0.7)
+    assert out["calls"] == 3 and out["candidates"] == 6
+    assert out["calls_with_a_safe_candidate"] == 3
+    assert out["false_dead_ends"] == 1
+    assert out["passed_failures"] == 1
+    assert out["metrics"]["any"]["num_positive"] == 3
+    with pytest.raises(ValueError, match="no audited calls"):
+        decision_audit([])
+
+
+def test_audited_risk_answers_with_the_model_and_records_the_truth() -> None:
+    from safemimic.evaluation.oracle import AuditedRisk
+    from safemimic.exploration.risk import ZeroRisk
+
+    robot = _robot_over_table()
+    audited = AuditedRisk(ZeroRisk(), OracleRisk(robot, TrainingSim(TabletopScene(), seed=0)), "tabletop")
+    r = audited.risks(robot.observe(), Action.ee([0.0, 0.0, -0.1]).vector[None])
+    assert not r.any()  # the model's answer
+    ((sqf, truth, task),) = audited.calls
+    assert truth[0, int(FailureMode.ARM_COLLISION)] == 1.0 and task == "tabletop"

@@ -95,3 +95,56 @@ class OracleRisk:
         self.calls += 1
         self.simulated += len(acts)
         return out
+
+
+class AuditedRisk:
+    """A risk model that answers with ``model`` (the SQF) and records, for every call, the oracle's
+    truth for the same candidates: what the explorer asked, what the SQF said and what would have
+    happened. ``calls`` holds one ``(sqf (m, K), truth (m, K), task)`` per call; ``metrics`` scores them
+    (the SQF's raw outputs: the explorer's kinematic check, applied after, is not part of them).
+    """
+
+    def __init__(self, model: Any, oracle: OracleRisk, task: str = "") -> None:
+        self.model = model
+        self.oracle = oracle
+        self.task = task
+        self.calls: list[tuple[np.ndarray, np.ndarray, str]] = []
+
+    def risks(self, obs: Observation, actions: np.ndarray) -> np.ndarray:
+        r = np.asarray(self.model.risks(obs, actions), dtype=np.float64)  # (m, K)
+        self.calls.append((r.copy(), self.oracle.risks(obs, actions), self.task))
+        return r
+
+
+def decision_audit(calls: list[tuple[np.ndarray, np.ndarray, str]], epsilon: float = 0.7) -> dict[str, Any]:
+    """What the SQF's filter did to the explorer's candidate sets (``AuditedRisk.calls``), against the
+    truth: per-mode metrics over every candidate (``safety.metrics.ensemble_metrics`` at ``epsilon``),
+    and per call the two mistakes that change a decision -- a *false dead end* (the truth has a safe
+    candidate, the SQF filters all of them: the explorer backtracks for nothing) and a *passed failure*
+    (the lowest-Q_safe candidate the filter keeps fails)."""
+    from safemimic.safety.metrics import ensemble_metrics  # noqa: PLC0415
+
+    if not calls:
+        raise ValueError("no audited calls: run the explorer with an AuditedRisk first")
+    sqf = np.concatenate([c[0] for c in calls])  # (P, K)
+    truth = np.concatenate([c[1] for c in calls])  # (P, K)
+    dead = passed = safe_exists = 0
+    for r, y, _ in calls:
+        q = r.max(axis=1)  # (m,) the SQF's Q_safe
+        bad = y.max(axis=1) > 0  # (m,) the truth: any failure
+        kept = q <= epsilon
+        if (~bad).any():
+            safe_exists += 1
+            if not (kept & ~bad).any():
+                dead += 1
+        if kept.any() and bad[int(np.argmin(np.where(kept, q, np.inf)))]:
+            passed += 1
+    return {
+        "calls": len(calls),
+        "candidates": int(sqf.shape[0]),
+        "truly_unsafe_share": float((truth.max(axis=1) > 0).mean()),
+        "calls_with_a_safe_candidate": safe_exists,
+        "false_dead_ends": dead,
+        "passed_failures": passed,
+        "metrics": {k: v.to_json() for k, v in ensemble_metrics(sqf, truth, epsilon).items()},
+    }
