@@ -11,10 +11,10 @@
 
 A diagnostic, not one of the paper's methods and not in ``METHODS`` (``--methods all`` leaves it out):
 
-* ``safemimic_oracle``: Algorithm 1 with the simulator's own outcome of each candidate as its risk
-  (``oracle.py``: a perfect safety model, which no real robot has), and without the kinematic check that
-  stands in for the joint-limit head. Its gap to ``safemimic`` is what the safety Q-functions cost; its
-  gap to full success is what the explorer and its action space cost.
+* ``safemimic_oracle``: SafeMimic with the simulator's own outcome of each candidate in place of the
+  SQF's risks (``oracle.py``: a perfect safety model, which no real robot has); everything else, the
+  kinematic joint-limit check included, as ``safemimic`` has it. Its gap to ``safemimic`` is what the
+  safety Q-functions cost; its gap to full success is what the explorer and its action space cost.
 """
 
 from __future__ import annotations
@@ -187,11 +187,10 @@ def run_method(
         cfg = config or ExplorationConfig()
         if method == "explore_no_sqf":  # no safety layer at all: neither the SQF nor the kinematic check
             cfg = replace(cfg, kinematic_check=False)
-        if method == "safemimic_oracle":  # the truth for every mode, joint limits included
+        if method == "safemimic_oracle":  # SafeMimic with the truth in place of the SQF, nothing else
             from safemimic.evaluation.oracle import OracleRisk  # noqa: PLC0415
 
             model = OracleRisk.for_task(trial.task, trial.robot)
-            cfg = replace(cfg, kinematic_check=False, base_sweep=False)
         ex = Explorer(
             trial.robot,
             model,
