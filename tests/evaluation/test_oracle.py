@@ -96,3 +96,18 @@ def test_audited_risk_answers_with_the_model_and_records_the_truth() -> None:
     assert not r.any()  # the model's answer
     ((sqf, truth, task),) = audited.calls
     assert truth[0, int(FailureMode.ARM_COLLISION)] == 1.0 and task == "tabletop"
+
+
+def test_the_oracle_method_runs_a_task_trial(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``safemimic_oracle`` runs Algorithm 1 on a task segment with no safety checkpoint; the risks it
+    traces are the truth's 0 / 1."""
+    from safemimic.evaluation.binding import prepare_trial
+    from safemimic.evaluation.methods import run_method
+
+    trial = prepare_trial("boxing", 101, cache=tmp_path)
+    trial.goals = trial.goals[:1]  # the drive to the package: enough to exercise it, and quick
+    result, trace = run_method("safemimic_oracle", trial, None, seed=101)
+    assert result.method == "safemimic_oracle" and result.executed_actions > 0
+    assert result.stage_success[0]
+    risks = {r for e in trace.of_type("candidates") for c in e["candidates"] for r in c["risks"]}
+    assert risks <= {0.0, 1.0}

@@ -63,6 +63,28 @@ def test_backtracks_by_inverse_actions_when_stuck() -> None:
     assert [e["to"] for e in trace.of_type("backtrack")] == ["step"]
 
 
+def test_undo_in_joint_space_moves_back_to_the_joints_the_action_started_from() -> None:
+    """With ``undo_joint_space`` the backtrack of an arm motion is a joint move to the command before it
+    (traced as an inverse joint move), not ``-a``."""
+    robot = ToyRobot(walls=[(np.array([0.15, -0.05, -1.0]), np.array([0.25, 0.05, 1.0]))])
+    robot.joints[:] = 0.3
+    goal = PredicateSuccess({"reach": lambda: robot.pos[0] >= 0.19})
+    seqs = np.zeros((2, 2, 10))
+    seqs[:, :, 0] = 0.1
+    seqs[1, 0, 1] = 0.1
+    seg = SegmentGoal("reach", "manipulation", sampler=lambda rng, m: seqs)
+    trace = Trace()
+    moved_to: list[np.ndarray] = []
+    move = robot.move_joints
+    robot.move_joints = lambda q, speed=0.8: (moved_to.append(np.array(q)), move(q, speed))[1]  # type: ignore[method-assign]
+    cfg = ExplorationConfig(undo_joint_space=True)
+    res = Explorer(robot, ToyRisk(robot, y_penalty=3.0), goal, cfg, trace=trace).run([seg])
+    assert res.success and res.backtracks == 1
+    undo = [e for e in trace.of_type("execute") if e["inverse"]]
+    assert [e["kind"] for e in undo] == ["joints"]
+    np.testing.assert_allclose(moved_to[-1], 0.3)
+
+
 def _grasp_then_lift(robot: ToyRobot, config: ExplorationConfig) -> tuple[Any, Trace]:
     """Grasp (toy modes 0-2, the human's approach +x) then lift 10 cm, which mode 0 may not: the run's
     result and trace."""

@@ -198,6 +198,12 @@ class ExplorationConfig:
     # absolute tool positions, so different branches meet in the same states: shelving seed 100's aligned
     # place reached its 0.5, -0.39, 1.06 m dead end 5 times in 50 actions.
     remember_dead_ends: bool = True
+    # Undo in joint space (ours, not in the paper, whose undo executes the inverse action): an arm motion
+    # is undone by a joint move back to the joint command it started from, not by ``-a`` through IK. The
+    # differential IK is not path-reversible and the admittance may have yielded meanwhile, so ``-a`` ends
+    # elsewhere and can cross a joint's limit zone; a straight joint path between two postures outside
+    # every zone never enters one.
+    undo_joint_space: bool = False
     dead_end_tolerance: float = 0.03  # m and rad, the sensed memory's. A later step's candidates are
     # relative motions except on tracked axes, so a state up to 3 cm off searches a subtree shifted by
     # that much, which the sampling noise (sigma 0.05) dwarfs; measured tighter on the 73 development

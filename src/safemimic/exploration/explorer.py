@@ -351,8 +351,12 @@ class Explorer:
     ) -> Any:
         """Execute ``a`` and push it on the undo stack; ``depth``: the candidate search's step it was
         chosen at (in the trace's execute event; None for the actions outside the search)."""
+        q_from = None
+        if self.config.undo_joint_space and a.moves_arm and not a.moves_base:
+            q_now = getattr(self.robot, "joint_command", None)
+            q_from = None if q_now is None else np.asarray(q_now, dtype=np.float64).copy()
         out = self.robot.act(a)
-        self.stack.append(_Step("action", action=a))
+        self.stack.append(_Step("action", action=a, q_from=q_from))
         if count:
             self._budget_used += 1
         self._record("action", a, False, q_safe, depth)
@@ -367,7 +371,10 @@ class Explorer:
 
     def _undo_last(self, count: bool = True) -> None:
         step = self.stack.pop()
-        if step.kind == "action":
+        if step.kind == "action" and step.q_from is not None:  # undo_joint_space
+            self.robot.move_joints(step.q_from)
+            self._record("joints", None, True, None)
+        elif step.kind == "action":
             assert step.action is not None
             self.robot.act(step.action.inverse())
             self._record("action", step.action.inverse(), True, None)
