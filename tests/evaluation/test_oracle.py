@@ -1,5 +1,7 @@
 """The oracle risk: the simulator's own outcome of each candidate, read without moving the robot."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -40,9 +42,15 @@ def test_oracle_leaves_the_deployment_robot_as_it_was() -> None:
     history = len(robot.monitor.history)
     oracle.risks(robot.observe(), np.stack([Action.ee([0.0, 0.0, -0.1]).vector] * 3))
     after = snapshot_of(robot)
-    np.testing.assert_array_equal(after.qpos, before.qpos)
-    np.testing.assert_array_equal(after.qvel, before.qvel)
-    assert after.time == before.time
+    for f in dataclasses.fields(before):
+        x, y = getattr(before, f.name), getattr(after, f.name)
+        if isinstance(x, tuple):  # the F/T filter's (buffer, sum, count)
+            for u, v in zip(x, y, strict=True):
+                np.testing.assert_array_equal(u, v)
+        elif isinstance(x, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+        else:
+            assert x == y, f.name
     assert len(robot.monitor.history) == history
     assert oracle.simulated == 3
 
@@ -57,6 +65,12 @@ def test_oracle_refuses_a_stale_observation_and_another_world() -> None:
     other = TrainingSim(TabletopScene(TabletopConfig(table_height=0.6)), seed=0)
     with pytest.raises(ShadowMismatchError, match="same scene"):
         OracleRisk(robot, other)
+    from safemimic.world.robot.mujoco_robot import RobotConfig
+    from safemimic.world.sensors.point_cloud import PointCloudConfig
+
+    noisy = TrainingSim(TabletopScene(), RobotConfig(camera=PointCloudConfig(depth_noise_std=0.01)), seed=0)
+    with pytest.raises(ShadowMismatchError, match="robot config"):
+        OracleRisk(robot, noisy)
 
 
 def test_decision_audit_counts_the_decisions_the_filter_got_wrong() -> None:

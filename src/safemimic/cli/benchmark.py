@@ -33,7 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="all",
         help=f"comma-separated methods or 'all' ({', '.join(METHOD_NAMES)}; the IL two need policies in "
         "runs/il: README, IL baselines); also, by name only, the diagnostic safemimic_oracle (Algorithm 1 "
-        "with the simulator's own outcomes as risks: an upper bound, not a method)",
+        "with the simulator's own outcomes as risks: an upper bound, not a method; it ignores --ckpt), e.g. "
+        "'all,safemimic_oracle'",
     )
     parser.add_argument("--trials", type=int, default=5, help="trials per task and method (paper: 5)")
     parser.add_argument("--seed", type=seed_int, default=0, help="first seed; trial k uses seed + k")
@@ -70,7 +71,9 @@ def run(args: argparse.Namespace) -> int:
     from safemimic.tasks.registry import TASKS
 
     tasks = list(TASKS) if args.tasks == "all" else _csv(args.tasks)
-    methods = list(METHODS) if args.methods == "all" else _csv(args.methods)
+    methods: list[str] = []
+    for m in _csv(args.methods):  # "all" is the paper's six, and may be named beside a diagnostic
+        methods += [x for x in (METHODS if m == "all" else (m,)) if x not in methods]
     known = METHODS + DIAGNOSTIC_METHODS
     bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in known]
     if bad:

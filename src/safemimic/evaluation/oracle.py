@@ -6,10 +6,16 @@ from the deployment robot's present state, and reading the failure detectors: ri
 that fired during the action, 0 otherwise. The deployment robot is only read, never restored or moved;
 the explorer still backtracks on it by executing inverse actions.
 
-This is an upper bound, not a method: no real robot has it. The benchmark's ``safemimic_oracle``
-runs Algorithm 1 with it, so that a run tells how much of SafeMimic's shortfall the safety
-Q-functions cause (a perfect SQF) and how much the explorer and its action space cause (what even a
-perfect SQF cannot get past).
+Not kept from the robot: how long a held body has been out of pad contact (the shadow restarts that
+count at 0, as every :class:`TrainingSim` restore does: a slip begun in the last 30 ms shows an action
+later). The labels are one action's outcome: the oracle knows no more than a perfect one-step safety
+model (not whether a safe step leads to a dead end), and the explorer's kinematic check still overrides
+its joint-limit column where it vetoes.
+
+This is an upper bound on the safety model, not a method: no real robot has it. The benchmark's
+``safemimic_oracle`` runs Algorithm 1 with it, so that a run tells how much of SafeMimic's shortfall
+the safety Q-functions cause (perfect one-step failure labels) and how much the explorer and its
+action space cause (what even those cannot get past).
 """
 
 from __future__ import annotations
@@ -18,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from safemimic.world.action import Action
+from safemimic.world.action import Action, InvalidActionError
 from safemimic.world.failure_mode import NUM_FAILURE_MODES
 from safemimic.world.observation import Observation
 from safemimic.world.robot.mujoco_robot import MujocoRobot
@@ -34,8 +40,13 @@ class ShadowMismatchError(ValueError):
 
 
 def check_same_world(a: Any, b: Any) -> None:
-    """Raise :class:`ShadowMismatchError` unless the MjModels ``a`` and ``b`` have the same sizes and
-    the same values in ``_CHECKED``."""
+    """Raise :class:`ShadowMismatchError` unless the MjModels ``a`` and ``b`` have the same sizes, the
+    same time step and the same values in ``_CHECKED``."""
+    if a.opt.timestep != b.opt.timestep:
+        raise ShadowMismatchError(
+            f"shadow world steps {b.opt.timestep} s, the deployment world {a.opt.timestep} s: build it "
+            "from the same scene, robot config and seed"
+        )
     for size in ("nq", "nv", "nbody", "ngeom", "njnt", "nu"):
         if getattr(a, size) != getattr(b, size):
             raise ShadowMismatchError(
@@ -60,6 +71,11 @@ class OracleRisk:
 
     def __init__(self, robot: MujocoRobot, shadow: TrainingSim) -> None:
         check_same_world(robot.model, shadow.model)
+        if shadow.config != robot.config:
+            raise ShadowMismatchError(
+                "shadow robot config differs from the deployment robot's (controller, monitor or sensor "
+                "settings): build it from the same scene, robot config and seed"
+            )
         self.robot = robot
         self.shadow = shadow
         self.calls = 0
@@ -88,9 +104,13 @@ class OracleRisk:
         sim = self.shadow
         for i, a in enumerate(acts):
             sim.restore(snap)
-            sim.set_compliance(snap.compliant)  # the admittance's joint margins, as the robot has them
+            sim._comply_lo, sim._comply_hi = robot._comply_lo.copy(), robot._comply_hi.copy()  # its yield
             sim.monitor.history.clear()  # the shadow keeps no record across calls
-            sim.act(Action(a))
+            try:
+                sim.act(Action(a))
+            except InvalidActionError:  # the robot would refuse it: never a safe choice
+                out[i] = 1.0
+                continue
             out[i] = sim.last_safety.labels()
         self.calls += 1
         self.simulated += len(acts)
@@ -116,23 +136,30 @@ class AuditedRisk:
         return r
 
 
-def decision_audit(calls: list[tuple[np.ndarray, np.ndarray, str]], epsilon: float = 0.7) -> dict[str, Any]:
+def decision_audit(
+    calls: list[tuple[np.ndarray, np.ndarray, str]], epsilon: float | None = None
+) -> dict[str, Any]:
     """What the SQF's filter did to the explorer's candidate sets (``AuditedRisk.calls``), against the
-    truth: per-mode metrics over every candidate (``safety.metrics.ensemble_metrics`` at ``epsilon``),
-    and per call the two mistakes that change a decision -- a *false dead end* (the truth has a safe
-    candidate, the SQF filters all of them: the explorer backtracks for nothing) and a *passed failure*
-    (the lowest-Q_safe candidate the filter keeps fails)."""
+    truth: per-mode metrics over every candidate (``safety.metrics.ensemble_metrics`` at ``epsilon``,
+    default ``ExplorationConfig().epsilon``), and per call the two mistakes that change a decision -- a
+    *false dead end* (the truth has a safe candidate, the SQF filters all of them: the explorer backtracks
+    for nothing) and a *passed failure* (the lowest-Q_safe candidate the filter keeps fails). The raw
+    filter only: the explorer's tie order among close risks and its kinematic check, applied after, are
+    not part of it."""
+    from safemimic.exploration.config import ExplorationConfig  # noqa: PLC0415
     from safemimic.safety.metrics import ensemble_metrics  # noqa: PLC0415
 
+    eps = ExplorationConfig().epsilon if epsilon is None else float(epsilon)
+    calls = [c for c in calls if len(c[0])]
     if not calls:
-        raise ValueError("no audited calls: run the explorer with an AuditedRisk first")
+        raise ValueError("no audited calls with candidates: run the explorer with an AuditedRisk first")
     sqf = np.concatenate([c[0] for c in calls])  # (P, K)
     truth = np.concatenate([c[1] for c in calls])  # (P, K)
     dead = passed = safe_exists = 0
     for r, y, _ in calls:
         q = r.max(axis=1)  # (m,) the SQF's Q_safe
         bad = y.max(axis=1) > 0  # (m,) the truth: any failure
-        kept = q <= epsilon
+        kept = q <= eps
         if (~bad).any():
             safe_exists += 1
             if not (kept & ~bad).any():
@@ -146,5 +173,5 @@ def decision_audit(calls: list[tuple[np.ndarray, np.ndarray, str]], epsilon: flo
         "calls_with_a_safe_candidate": safe_exists,
         "false_dead_ends": dead,
         "passed_failures": passed,
-        "metrics": {k: v.to_json() for k, v in ensemble_metrics(sqf, truth, epsilon).items()},
+        "metrics": {k: v.to_json() for k, v in ensemble_metrics(sqf, truth, eps).items()},
     }

@@ -202,7 +202,8 @@ class ExplorationConfig:
     # is undone by a joint move back to the joint command it started from, not by ``-a`` through IK. The
     # differential IK is not path-reversible and the admittance may have yielded meanwhile, so ``-a`` ends
     # elsewhere and can cross a joint's limit zone; a straight joint path between two postures outside
-    # every zone never enters one.
+    # every zone never enters one. Off: measured worse (70 development trials: 8 instead of 15 successes,
+    # 285 instead of 315 stages, 4.4 % instead of 6.1 % unsafe; docs/exploration.md).
     undo_joint_space: bool = False
     dead_end_tolerance: float = 0.03  # m and rad, the sensed memory's. A later step's candidates are
     # relative motions except on tracked axes, so a state up to 3 cm off searches a subtree shifted by
