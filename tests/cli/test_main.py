@@ -120,6 +120,15 @@ def test_an_unforeseen_os_error_is_one_line_not_a_traceback(monkeypatch, capsys)
     assert main(["info"]) == 1
     assert capsys.readouterr().err.strip() == "safemimic info: error: /root/x: Permission denied"
 
+    def nameless(args):  # type: ignore[no-untyped-def]
+        raise FileNotFoundError("missing IL checkpoint(s) in runs/il: train them first")
+
+    monkeypatch.setattr(info, "run", nameless)
+    assert main(["info"]) == 1
+    assert capsys.readouterr().err.strip() == (
+        "safemimic info: error: missing IL checkpoint(s) in runs/il: train them first"
+    )
+
 
 def test_json_overrides_of_the_wrong_kind_are_refused_up_front() -> None:
     import pytest

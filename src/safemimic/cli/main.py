@@ -84,8 +84,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         # traceback (SAFEMIMIC_TRACEBACK=1 shows it)
         if os.environ.get("SAFEMIMIC_TRACEBACK"):
             raise
-        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        print(f"safemimic {verb}: error:{where}: {exc.strerror or exc}", file=sys.stderr)
+        where = f" {exc.filename}:" if getattr(exc, "filename", None) else ""  # (none: no empty field)
+        print(f"safemimic {verb}: error:{where} {exc.strerror or exc}", file=sys.stderr)
         return 1
 
 
