@@ -67,3 +67,18 @@ def test_restore_brings_back_which_failures_were_active() -> None:
     assert sim.monitor.active_failures == frozenset()
     sim.act(Action.ee([0.0, 0.0, -0.1]))
     assert FailureMode.ARM_COLLISION in sim.last_safety.onsets  # began here, as from the snapshot
+
+
+def test_restore_brings_back_the_admittance_bounds() -> None:
+    """The admittance's joint bounds travel with the snapshot (the oracle's shadow takes the deployment
+    robot's, which its own config may not have set)."""
+    sim = TrainingSim(TabletopScene())
+    sim.reset(seed=0)
+    sim.set_compliance(True)
+    snap = sim.snapshot()
+    lo, hi = sim._comply_lo.copy(), sim._comply_hi.copy()
+    sim._comply_lo[:] = 0.0
+    sim._comply_hi[:] = 0.0
+    sim.restore(snap)
+    np.testing.assert_array_equal(sim._comply_lo, lo)
+    np.testing.assert_array_equal(sim._comply_hi, hi)

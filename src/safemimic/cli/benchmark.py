@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from safemimic.evaluation.benchmark import BenchmarkConfig, run_benchmark, write_outputs
-    from safemimic.evaluation.methods import DIAGNOSTIC_METHODS, METHODS
+    from safemimic.evaluation.methods import KNOWN_METHODS, METHODS
     from safemimic.evaluation.risk_loader import load_risk
     from safemimic.safety.checkpoint import CheckpointError
     from safemimic.tasks.registry import TASKS
@@ -74,11 +74,11 @@ def run(args: argparse.Namespace) -> int:
     methods: list[str] = []
     for m in _csv(args.methods):  # "all" is the paper's six, and may be named beside a diagnostic
         methods += [x for x in (METHODS if m == "all" else (m,)) if x not in methods]
-    known = METHODS + DIAGNOSTIC_METHODS
-    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in known]
+    bad = [t for t in tasks if t not in TASKS] + [m for m in methods if m not in KNOWN_METHODS]
     if bad:
         print(
-            f"safemimic benchmark: unknown task/method {bad}; tasks: {list(TASKS)}, methods: {list(known)}",
+            f"safemimic benchmark: unknown task/method {bad}; tasks: {list(TASKS)}, "
+            f"methods: {list(KNOWN_METHODS)}",
             file=sys.stderr,
         )
         return 2

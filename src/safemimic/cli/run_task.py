@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from safemimic.evaluation.binding import prepare_trial
     from safemimic.evaluation.il import ILCheckpointError
-    from safemimic.evaluation.methods import DIAGNOSTIC_METHODS, METHODS, run_method
+    from safemimic.evaluation.methods import KNOWN_METHODS, run_method
     from safemimic.evaluation.risk_loader import load_risk
     from safemimic.exploration.trace import Trace
     from safemimic.safety.checkpoint import CheckpointError
@@ -51,10 +51,9 @@ def run(args: argparse.Namespace) -> int:
     if err:
         print(f"safemimic run: {err}", file=sys.stderr)
         return 2
-    if args.method not in METHODS + DIAGNOSTIC_METHODS:
+    if args.method not in KNOWN_METHODS:
         print(
-            f"safemimic run: unknown method {args.method!r}; choose from "
-            f"{', '.join(METHODS + DIAGNOSTIC_METHODS)}",
+            f"safemimic run: unknown method {args.method!r}; choose from {', '.join(KNOWN_METHODS)}",
             file=sys.stderr,
         )
         return 2

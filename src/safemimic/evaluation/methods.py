@@ -41,6 +41,7 @@ LABELS = {
     "safemimic_oracle": "SafeMimic (oracle risk)",
 }
 DIAGNOSTIC_METHODS = ("safemimic_oracle",)
+KNOWN_METHODS = METHODS + DIAGNOSTIC_METHODS  # what ``run_method`` runs
 
 
 @dataclass
@@ -172,8 +173,8 @@ def run_method(
     recorder: Any = None,
 ) -> tuple[TrialResult, Trace]:
     """Run ``method`` on a prepared ``trial`` (fresh robot) and score it with the human monitor."""
-    if method not in METHODS + DIAGNOSTIC_METHODS:
-        raise ValueError(f"unknown method {method!r}; choose from {', '.join(METHODS + DIAGNOSTIC_METHODS)}")
+    if method not in KNOWN_METHODS:
+        raise ValueError(f"unknown method {method!r}; choose from {', '.join(KNOWN_METHODS)}")
     trace = trace if trace is not None else Trace()
     trace.meta.update({"task": trial.task.name, "method": method, "seed": seed})
     monitor = HumanMonitor(trial.robot)

@@ -42,23 +42,15 @@ class ShadowMismatchError(ValueError):
 def check_same_world(a: Any, b: Any) -> None:
     """Raise :class:`ShadowMismatchError` unless the MjModels ``a`` and ``b`` have the same sizes, the
     same time step and the same values in ``_CHECKED``."""
-    if a.opt.timestep != b.opt.timestep:
+    scalars = {n: (getattr(a, n), getattr(b, n)) for n in ("nq", "nv", "nbody", "ngeom", "njnt", "nu")}
+    scalars["timestep"] = (a.opt.timestep, b.opt.timestep)
+    bad = [f"{n} ({y} vs {x})" for n, (x, y) in scalars.items() if x != y]
+    bad += [n for n in _CHECKED if not np.array_equal(getattr(a, n), getattr(b, n))]
+    if bad:
         raise ShadowMismatchError(
-            f"shadow world steps {b.opt.timestep} s, the deployment world {a.opt.timestep} s: build it "
-            "from the same scene, robot config and seed"
+            f"shadow world differs from the deployment world in {', '.join(bad)}: build it from the same "
+            "scene, robot config and seed"
         )
-    for size in ("nq", "nv", "nbody", "ngeom", "njnt", "nu"):
-        if getattr(a, size) != getattr(b, size):
-            raise ShadowMismatchError(
-                f"shadow world differs from the deployment world in {size} ({getattr(b, size)} vs "
-                f"{getattr(a, size)}): build it from the same scene, robot config and seed"
-            )
-    for name in _CHECKED:
-        if not np.array_equal(getattr(a, name), getattr(b, name)):
-            raise ShadowMismatchError(
-                f"shadow world differs from the deployment world in {name}: build it from the same "
-                "scene, robot config and seed"
-            )
 
 
 class OracleRisk:
@@ -104,7 +96,6 @@ class OracleRisk:
         sim = self.shadow
         for i, a in enumerate(acts):
             sim.restore(snap)
-            sim._comply_lo, sim._comply_hi = robot._comply_lo.copy(), robot._comply_hi.copy()  # its yield
             sim.monitor.history.clear()  # the shadow keeps no record across calls
             try:
                 sim.act(Action(a))

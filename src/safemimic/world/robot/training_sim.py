@@ -42,6 +42,9 @@ class SimSnapshot:
     compliant: bool = False
     # The failure modes active at the last substep (the monitor's onsets are relative to them).
     active_failures: frozenset[FailureMode] = frozenset()
+    # The admittance's joint bounds (8,) each, as ``set_compliance`` last set them (None: leave the
+    # restoring simulator's own).
+    comply_bounds: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def snapshot_of(robot: MujocoRobot) -> SimSnapshot:
@@ -65,6 +68,7 @@ def snapshot_of(robot: MujocoRobot) -> SimSnapshot:
         gripper_open=robot._gripper_open,
         compliant=robot._compliant,
         active_failures=robot.monitor.active_failures,
+        comply_bounds=(robot._comply_lo.copy(), robot._comply_hi.copy()),
     )
 
 
@@ -90,5 +94,7 @@ class TrainingSim(MujocoRobot):
         d.qacc_warmstart[:] = snap.qacc_warmstart
         self._gripper_open = snap.gripper_open
         self._compliant = snap.compliant
+        if snap.comply_bounds is not None:
+            self._comply_lo, self._comply_hi = (b.copy() for b in snap.comply_bounds)
         self._comp[:] = 0.0  # snapshots are taken between actions, where the yield is absorbed
         mujoco.mj_forward(self.model, d)
