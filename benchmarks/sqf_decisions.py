@@ -18,6 +18,7 @@ import argparse
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 from typing import Any
 
 from safemimic.evaluation.binding import prepare_trial
@@ -46,14 +47,21 @@ def _r(x: float | None) -> str:
 
 
 def _seeds(text: str) -> list[int]:
+    """``"100"`` or ``"100-104"``; an argparse type, so a bad range is a usage error."""
     lo, _, hi = text.partition("-")
-    return list(range(int(lo), int(hi or lo) + 1))
+    try:
+        seeds = list(range(int(lo), int(hi or lo) + 1))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a seed or a range LO-HI, got {text!r}") from None
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"empty seed range {text!r}: LO must not exceed HI")
+    return seeds
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tasks", default="all", help="comma-separated task names or 'all'")
-    p.add_argument("--seeds", default="100-104", help="a seed or a range LO-HI")
+    p.add_argument("--seeds", type=_seeds, default="100-104", help="a seed or a range LO-HI")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--ckpt", default=None, help="safety checkpoint (default: the shipped one)")
     p.add_argument("--json", default=None, help="also write the figures here")
@@ -62,7 +70,11 @@ def main() -> None:
     unknown = [t for t in tasks if t not in TASKS]
     if unknown:
         p.error(f"unknown tasks {unknown}; choose from {list(TASKS)}")
-    jobs = [(t, s) for t in tasks for s in _seeds(a.seeds)]
+    if a.workers < 1:
+        p.error(f"--workers must be at least 1, got {a.workers}")
+    if a.json and not Path(a.json).resolve().parent.is_dir():  # before the run, not after it
+        p.error(f"--json {a.json}: its folder does not exist")
+    jobs = [(t, s) for t in tasks for s in a.seeds]
     t0 = time.perf_counter()
     with ProcessPoolExecutor(a.workers, initializer=_init, initargs=(a.ckpt,)) as ex:
         out = list(ex.map(_trial, jobs))
